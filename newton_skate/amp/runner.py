@@ -1,9 +1,11 @@
-"""rsl-rl's ``OnPolicyRunner`` with two additions: gloo on CPU for multi-process runs, and checkpoints that
-carry the policy contract so a checkpoint from another gait or observation layout is refused."""
+"""rsl-rl's ``OnPolicyRunner`` with three additions: gloo on CPU for multi-process runs, checkpoints that
+carry the policy contract so a checkpoint from another gait or observation layout is refused, and an optional
+wall-clock budget (``learn(..., time_budget_s=...)``) that ends training after the iteration that crosses it."""
 
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import torch
@@ -12,6 +14,10 @@ from rsl_rl.runners import OnPolicyRunner
 
 class CheckpointMismatchError(ValueError):
     """The checkpoint was trained for another gait or observation layout."""
+
+
+class _TimeBudgetReached(Exception):
+    """Raised from the logging hook to leave rsl-rl's iteration loop once the wall-clock budget is spent."""
 
 
 class SkateRunner(OnPolicyRunner):
@@ -38,6 +44,41 @@ class SkateRunner(OnPolicyRunner):
                 torch.distributed.init_process_group("gloo", rank=self.gpu_global_rank, world_size=world_size)
             return
         super()._configure_multi_gpu()
+
+    def learn(
+        self, num_learning_iterations: int, init_at_random_ep_len: bool = False, *, time_budget_s: float | None = None
+    ) -> None:
+        """rsl-rl's ``learn``; with ``time_budget_s`` it stops after the first iteration that ends past the budget
+        and then saves and closes the writer exactly as rsl-rl does at the end of a full run.
+
+        The budget is checked after rsl-rl has logged the iteration (its loop has no other hook); in a
+        distributed run rank 0 decides and broadcasts, so every rank leaves at the same iteration.
+        """
+        if time_budget_s is None:
+            super().learn(num_learning_iterations, init_at_random_ep_len)
+            return
+        if time_budget_s <= 0:
+            raise ValueError(f"time_budget_s must be > 0, got {time_budget_s}")
+        deadline = time.monotonic() + time_budget_s
+        log_iteration = self.logger.log
+
+        def log_then_check(*args, **kwargs):
+            log_iteration(*args, **kwargs)
+            stop = torch.tensor([float(time.monotonic() >= deadline)], device=self.device)
+            if self.is_distributed:
+                torch.distributed.broadcast(stop, src=0)
+            if stop.item() > 0:
+                raise _TimeBudgetReached
+
+        self.logger.log = log_then_check
+        try:
+            super().learn(num_learning_iterations, init_at_random_ep_len)
+        except _TimeBudgetReached:
+            if self.logger.writer is not None:
+                self.save(os.path.join(self.logger.log_dir, f"model_{self.current_learning_iteration}.pt"))
+                self.logger.stop_logging_writer()
+        finally:
+            self.logger.log = log_iteration
 
     def save(self, path: str, infos: dict | None = None) -> None:
         """Save rsl-rl's checkpoint with the gait, wheel model and layout signature in ``infos``."""

@@ -55,6 +55,8 @@ class TrainArgs:
     save_interval: int | None = None
     distributed: bool = False
     """Multi-GPU with torchrun: one process per GPU, each with its own worlds (NCCL; gloo on CPU)."""
+    max_minutes: float | None = None
+    """Wall-clock budget: stop (save, export) after the iteration that ends past it, even before max_iterations."""
     tf32: bool = True
     """Allow TF32 matmuls on GPU (policy, critic and discriminator updates); off for bit-exact GPU reruns."""
 
@@ -88,6 +90,8 @@ def build_run(args: TrainArgs):
     if args.gait not in GAITS:
         raise ValueError(f"unknown gait {args.gait!r}; choose one of {sorted(GAITS)}")
     WheelModel.parse(args.wheel_model)  # raises naming the model
+    if args.max_minutes is not None and not args.max_minutes > 0:
+        raise ValueError(f"max_minutes must be > 0, got {args.max_minutes}")
     device, rank, world_size = resolve_device(args)
     on_gpu = device.startswith("cuda")
     num_envs = args.num_envs or (GPU_DEFAULT_ENVS if on_gpu else CPU_DEFAULT_ENVS)
@@ -148,7 +152,8 @@ def run_train(args: TrainArgs) -> Path:
             f"{learner.max_iterations} iterations, log dir {log_dir}",
             flush=True,
         )
-    runner.learn(learner.max_iterations, init_at_random_ep_len=True)
+    budget_s = None if args.max_minutes is None else 60.0 * args.max_minutes
+    runner.learn(learner.max_iterations, init_at_random_ep_len=True, time_budget_s=budget_s)
     if rank == 0:
         from newton_skate.amp.export import check_onnx_matches_torch, export_policy
 

@@ -83,8 +83,11 @@ def test_two_iterations_checkpoint_resume_and_export(tmp_path, gait):
 
 
 @pytest.mark.slow
-def test_checkpoint_of_another_gait_is_refused(tmp_path):
-    log_dir = run_train(tiny_args(tmp_path, "pump", max_iterations=1))
+def test_time_budget_stops_training_and_other_gait_checkpoint_is_refused(tmp_path):
+    # a budget spent after the first iteration: training stops there (not at 50), saves and exports as usual
+    log_dir = run_train(tiny_args(tmp_path, "pump", max_iterations=50, max_minutes=1e-6))
+    assert sorted(p.name for p in log_dir.glob("model_*.pt")) == ["model_0.pt"]
+    assert (log_dir / "exported" / "policy.onnx").is_file()
     with pytest.raises(CheckpointMismatchError, match="checkpoint is for gait 'pump', this run trains 'push'"):
         build_run(tiny_args(tmp_path, "push", resume=log_dir / "model_0.pt"))
 
@@ -94,5 +97,7 @@ def test_clear_errors_for_bad_input(tmp_path):
         build_run(tiny_args(tmp_path, "pump", wheel_model="donut"))
     with pytest.raises(FileNotFoundError, match="missing.npz"):
         build_run(tiny_args(tmp_path, "pump", motion_file=tmp_path / "missing.npz"))
+    with pytest.raises(ValueError, match="max_minutes must be > 0"):
+        build_run(tiny_args(tmp_path, "pump", max_minutes=0.0))
     with pytest.raises(ValueError, match="unknown gait 'walk'"):
         build_run(tiny_args(tmp_path, "walk"))
