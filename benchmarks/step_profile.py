@@ -4,9 +4,9 @@
     python -m benchmarks.step_profile --device cpu --worlds 2 --steps 3 --warmup 1
 
 Each part is wrapped (on the instance, nothing in the package changes) with ``synchronize → run → synchronize``,
-so a part's time is its own GPU + host time; the sum is the fully serialized step. ``unsynchronized`` is the
-ordinary step time (env-steps/s of ``benchmarks.env_step``) measured before the wrapping, and the gap between the
-two is what the GPU hid of the host's launch work. Writes ``<out-dir>/<tag>_step_profile.json``.
+so a part's time is its own GPU + host time; the sum is the fully serialized step (run without the whole-step
+CUDA graph: a sync cannot sit inside a graph). Before the wrapping, the ordinary step time is measured with the
+graph as configured and without it: their ratio is what replaying the step as one graph buys. Writes ``<out-dir>/<tag>_step_profile.json``.
 """
 
 from __future__ import annotations
@@ -24,12 +24,10 @@ import warp as wp
 from benchmarks.measure import _random_actions, default_tag, resolve_device, shared_stream, synchronize
 
 PARTS = {
-    "physics (sim.step)": ("sim", "step"),
+    "domain randomization (every interval_steps)": ("env", "_apply_pending_randomization"),
+    "physics (sim.simulate)": ("sim", "simulate"),
     "gather controlled joints": ("env", "_gather_controlled"),
-    "episode log": ("env", "_episode_log"),
     "resets": ("env", "_reset_done_worlds"),
-    "  reset sampling": ("env", "_sample_initial_states"),
-    "  domain randomization": ("env", "_randomize"),
     "  solver buffer reset": ("solver", "reset"),
     "  apply reset (FK)": ("sim", "apply_reset"),
     "observations + AMP refill": ("env", "_compute_observations"),
@@ -71,12 +69,17 @@ def profile_step(args: StepProfileArgs) -> dict:
         actions = _random_actions(env, count=8, seed=args.seed)
         for i in range(max(args.warmup, 1)):
             env.step(actions[i % len(actions)])
-        synchronize(device)
-        start = time.perf_counter()
-        for i in range(args.steps):
-            env.step(actions[i % len(actions)])
-        synchronize(device)
-        unsynchronized_ms = 1e3 * (time.perf_counter() - start) / args.steps
+        step_ms = {}
+        for use_graph in dict.fromkeys([env.use_cuda_graph, False]):
+            env.use_cuda_graph = use_graph
+            env.step(actions[0])
+            synchronize(device)
+            start = time.perf_counter()
+            for i in range(args.steps):
+                env.step(actions[i % len(actions)])
+            synchronize(device)
+            step_ms["graph" if use_graph else "no graph"] = 1e3 * (time.perf_counter() - start) / args.steps
+        unsynchronized_ms = min(step_ms.values())
 
         totals: dict[str, float] = defaultdict(float)
         owners = {"env": env, "sim": env.sim, "solver": env.sim.solver}
@@ -89,12 +92,13 @@ def profile_step(args: StepProfileArgs) -> dict:
 
     parts_ms = {label: 1e3 * seconds / args.steps for label, seconds in totals.items()}
     top_level = [label for label in PARTS if not label.startswith(" ")]
-    parts_ms["rest: actions, task kernels, AMP append (by difference)"] = parts_ms[
+    parts_ms["rest: actions, task kernels, episode log, AMP append (by difference)"] = parts_ms[
         "whole step (synchronized parts)"] - sum(parts_ms.get(label, 0.0) for label in top_level)
     result = {
         "device": device, "worlds": args.worlds, "wheel_model": args.wheel_model, "gait": args.gait,
         "steps": args.steps, "cuda_graph": args.cuda_graph,
         "unsynchronized_step_ms": unsynchronized_ms,
+        "step_ms": step_ms,
         "env_steps_per_s": args.worlds / (unsynchronized_ms / 1e3),
         "parts_ms": parts_ms,
     }
@@ -123,7 +127,8 @@ def main(argv: list[str] | None = None) -> None:
     wp.config.log_level = logging.WARNING
     result = profile_step(tyro.cli(StepProfileArgs, args=argv))
     print(f"{result['wheel_model']} × {result['worlds']} on {result['device']}: "
-          f"{result['unsynchronized_step_ms']:.2f} ms per step ({result['env_steps_per_s']:,.0f} env-steps/s)")
+          f"{result['unsynchronized_step_ms']:.2f} ms per step ({result['env_steps_per_s']:,.0f} env-steps/s); "
+          + ", ".join(f"{k}: {v:.2f} ms" for k, v in result["step_ms"].items()))
     for label, ms in result["parts_ms"].items():
         print(f"  {label:<58} {ms:8.3f} ms")
     print(f"JSON: {result['path']}")

@@ -55,6 +55,7 @@ class EnvBuffers:
         self.obs_counter = zeros(1, dtype=wp.int32)
         self.command_counter = zeros(1, dtype=wp.int32)
         self.randomization_counter = zeros(1, dtype=wp.int32)
+        self.reset_counter = zeros(1, dtype=wp.int32)
 
         # torch aliases (zero-copy)
         self.raw_actions_t = wp.to_torch(self.raw_actions)

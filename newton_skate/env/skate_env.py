@@ -1,6 +1,8 @@
 """The vectorized skating environment: rsl-rl 5.5 ``VecEnv`` over ``SkateSimulator`` + the task kernels.
 
-``step(actions)`` order, and why:
+``step(actions)`` order, and why (0 runs on the host; 1–7 are Warp launches on fixed arrays, replayed as one CUDA
+graph on GPU, captured at the first step):
+0. copy the actions in; every ``interval_steps`` apply the pending domain randomization of worlds that reset;
 1. actions → PD targets (non-finite rows → zero action, flagged);
 2. ``decimation`` physics substeps (one CUDA graph on GPU);
 3. gather the 21 controlled joints; advance episode clocks;
@@ -12,10 +14,12 @@
 7. commands → observations → AMP refill for reset worlds: the returned observations are those the policy
    acts on next.
 Nothing in ``step`` reads device memory on the host; logging values are device tensors (rsl-rl's logger syncs).
+Rewards are sanitized (non-finite → 0) and summed per episode on the device; the per-step log vector is built by
+``kernels/episode.py``.
 
-Resets: a fraction ``reference_init_fraction`` (0.8) of resetting worlds start from a random frame of the
-gait's motion dataset (root pose, velocities, joints; their AMP history is prefilled with the reference
-window), the rest from the default crouch with small noise. "Simulation step" for the curricula = one call of
+Resets (``kernels/resets.py``, drawn on the device): a fraction ``reference_init_fraction`` (0.8) of resetting
+worlds start from a random frame of the gait's motion dataset (root pose, velocities, joints; their AMP history
+is prefilled with the reference window), the rest from the default crouch with small noise. "Simulation step" for the curricula = one call of
 ``step`` (all worlds share the counter).
 """
 
@@ -38,9 +42,11 @@ from newton_skate.kernels import (
     amp,
     commands,
     curriculum,
+    episode,
     filters,
     observations,
     randomization,
+    resets,
     reward_state,
     rewards,
     terminations,
@@ -95,24 +101,20 @@ class SkateEnv(VecEnv):
         self.max_episode_length = int(math.ceil(cfg.episode_length / self.dt))
         self.motion = motion
         self.reference_init_fraction = reference_init_fraction if motion is not None else 0.0
-        self._generator = torch.Generator(device=self.device).manual_seed(self.seed)
-        self._default_height = self.sim.default_root_height()
-        self._default_pos_t = torch.tensor(self.sim.default_joint_pos(), device=self.device)
-        self._reference_rows = None
-        self._height_only = torch.tensor([0.0, 0.0, 1.0], device=self.device)
         self._solver_reset_mask = wp.zeros(num_envs + 1, dtype=wp.bool, device=self.sim.device)
-        self._solver_reset_mask_t = wp.to_torch(self._solver_reset_mask)
+        """Newton's reset mask has one extra slot (the global world) that stays false."""
+        self._reference_window = wp.full(num_envs, -1, dtype=wp.int32, device=self.sim.device)
+        """Per world: the dataset window it was reset from this step, or -1 (AMP history prefill)."""
+        self.use_cuda_graph = self.wp_device.is_cuda and self.sim.cfg.use_cuda_graph
+        """Replay the whole device part of ``step`` as one CUDA graph (captured at the first step)."""
+        self._graph = None
 
         self.terms = rewards.GAIT_TERMS[cfg.gait]
         self.term_keys = rewards.term_keys(self.terms)
         self.buf = EnvBuffers(num_envs, len(self.term_keys), cfg.observations.history_length, self.wp_device)
         self._build_kernel_inputs()
         self._build_randomization()
-        self._log_names = self._log_keys()
-        self._log_vector = torch.zeros(len(self.term_keys) + len(TERMINATION_NAMES), device=self.device)
-        self._curriculum_index = torch.tensor(
-            [self.term_keys.index(e.key) for e in cfg.curricula], dtype=torch.long, device=self.device
-        )
+        self._build_episode_log()
         self.reset()
 
     # ------------------------------------------------------------------ construction
@@ -197,6 +199,14 @@ class SkateEnv(VecEnv):
         if scales is None:
             scales = np.zeros(observations.POLICY_FRAME_SIZE, dtype=np.float32)
         self.noise_scales = wp.array(np.asarray(scales, dtype=np.float32), dtype=float, device=dev)
+        self.reset_params = resets.make_reset_params(
+            default_height=self.sim.default_root_height(),
+            yaw_range=0.2,
+            joint_noise=0.1,
+            reference_fraction=self.reference_init_fraction,
+            wheel_radius=skate.wheel_radius,
+        )
+        self.reference_motion = resets.make_reference_motion(self.motion, dev)
 
     def _build_randomization(self) -> None:
         model, lay, dev = self.sim.model, self.sim.layout, self.wp_device
@@ -206,7 +216,6 @@ class SkateEnv(VecEnv):
             raise ValueError(f"domain_randomization.interval_steps must be >= 1, got {dr.interval_steps}")
         self._randomization_interval = dr.interval_steps
         self._randomization_pending = wp.zeros(self.num_envs, dtype=wp.int32, device=dev)
-        self._randomization_pending_t = wp.to_torch(self._randomization_pending)
         self._steps_since_randomization = 0
         self.randomization_ranges = randomization.make_randomization_ranges(
             friction=dr.friction,
@@ -226,6 +235,19 @@ class SkateEnv(VecEnv):
         self._body_joint_dof = wp.array(lay.body_joint_dof, dtype=wp.int32, device=dev)
         self._wheel_dof = wp.array(lay.wheel_dof, dtype=wp.int32, device=dev)
         self._wheel_shapes = wp.array(np.flatnonzero(lay.shape_wheel >= 0).astype(np.int32), dtype=wp.int32, device=dev)
+
+    def _build_episode_log(self) -> None:
+        self._log_names = self._log_keys()
+        dev = self.wp_device
+        num_episode_entries = len(self.term_keys) + len(TERMINATION_NAMES)
+        self._log_scratch = wp.zeros(num_episode_entries + 1, dtype=float, device=dev)
+        self._log_values = wp.zeros(len(self._log_names), dtype=float, device=dev)
+        self._log_values_t = wp.to_torch(self._log_values)
+        self._curriculum_terms = wp.array(
+            np.array([self.term_keys.index(e.key) for e in self.cfg.curricula] or [0], dtype=np.int32),
+            dtype=wp.int32,
+            device=dev,
+        )
 
     # ------------------------------------------------------------------ VecEnv API
 
@@ -253,8 +275,9 @@ class SkateEnv(VecEnv):
     def reset(self) -> TensorDict:
         """Reset every world (also called by the constructor) and return the observations."""
         self.buf.done.fill_(1)
-        self._steps_since_randomization = self._randomization_interval  # randomize everyone now
         self._reset_done_worlds()
+        if self.randomize:  # everyone gets fresh draws now
+            self._apply_pending_randomization()
         self._compute_observations(self.buf.done)
         self.buf.done.zero_()
         return self.get_observations()
@@ -266,8 +289,32 @@ class SkateEnv(VecEnv):
                 f"actions must have shape ({self.num_envs}, {self.num_actions}) = (num_envs, 21 controlled "
                 f"joints {t1.CONTROLLED_JOINTS[0]}..{t1.CONTROLLED_JOINTS[-1]}), got {tuple(actions.shape)}"
             )
-        b, dev = self.buf, self.wp_device
+        b = self.buf
         b.raw_actions_t.copy_(actions.detach())
+        if self.randomize:
+            self._steps_since_randomization += 1
+            if self._steps_since_randomization >= self._randomization_interval:
+                self._apply_pending_randomization()
+        if self.use_cuda_graph:
+            if self._graph is None:
+                with wp.ScopedCapture(device=self.wp_device) as capture:
+                    self._advance()
+                self._graph = capture.graph
+            wp.capture_launch(self._graph)
+        else:
+            self._advance()
+        # rsl-rl's logger keeps every step's dict: hand it views of a fresh copy
+        extras = {"log": dict(zip(self._log_names, self._log_values_t.clone().unbind(0), strict=True))}
+        extras["time_outs"] = b.time_out_t
+        extras["terminal_amp_obs"] = b.terminal_amp_obs_t
+        extras["terminal_amp_env_ids"] = b.all_env_ids_t
+        return self.get_observations(), b.reward_t, b.done_t, extras
+
+    # ------------------------------------------------------------------ pieces of step
+
+    def _advance(self) -> None:
+        """The device part of ``step``: only Warp launches on fixed arrays, so it can be one CUDA graph."""
+        b, dev = self.buf, self.wp_device
         wp.launch(
             action_kernels.apply_actions_kernel,
             dim=self.num_envs,
@@ -281,7 +328,7 @@ class SkateEnv(VecEnv):
             outputs=[b.actions, b.prev_actions, self.sim.buffers.joint_target, b.nonfinite_action],
             device=dev,
         )
-        self.sim.step()
+        self.sim.simulate()
         self._gather_controlled()
         wp.launch(
             action_kernels.advance_episode_clock_kernel,
@@ -316,21 +363,32 @@ class SkateEnv(VecEnv):
             device=dev,
         )
         launch_advance_counter(b.step_counter, device=dev)
-        # rewards of non-finite worlds would be NaN; zero them so one world never poisons the batch
-        torch.nan_to_num_(b.reward_t, nan=0.0, posinf=0.0, neginf=0.0)
-        torch.nan_to_num_(b.terms_out_t, nan=0.0, posinf=0.0, neginf=0.0)
-        b.episode_sums_t.add_(b.terms_out_t)
+        wp.launch(
+            episode.finish_rewards_kernel,
+            dim=self.num_envs,
+            inputs=[len(self.term_keys)],
+            outputs=[b.terms_out, b.reward, b.episode_sums],
+            device=dev,
+        )
 
         amp.launch_update_amp_window(*self._amp_inputs(), b.no_reset, b.amp_window, device=dev)
         wp.copy(b.terminal_amp_window, b.amp_window)
 
-        extras = self._episode_log()
+        episode.launch_episode_log(
+            b.done,
+            b.episode_sums,
+            b.episode_time,
+            b.reason,
+            self.curriculum_scales,
+            self._curriculum_terms,
+            min_seconds=self.dt,
+            num_reasons=len(TERMINATION_NAMES),
+            scratch=self._log_scratch,
+            log_values=self._log_values,
+            device=dev,
+        )
         self._reset_done_worlds()
         self._compute_observations(b.done)
-        extras["time_outs"] = b.time_out_t
-        extras["terminal_amp_obs"] = b.terminal_amp_obs_t
-        extras["terminal_amp_env_ids"] = b.all_env_ids_t
-        return self.get_observations(), b.reward_t, b.done_t, extras
 
     # ------------------------------------------------------------------ pieces of step
 
@@ -381,29 +439,30 @@ class SkateEnv(VecEnv):
             device=dev,
         )
         amp.launch_update_amp_window(*self._amp_inputs(), reset_mask, b.amp_window, device=dev, append=False)
-        if self._reference_rows is not None:
-            # worlds started from the motion data begin with the reference window that led to their state
-            rows, window = self._reference_rows
-            b.amp_obs_t.copy_(torch.where(rows.unsqueeze(1), window, b.amp_obs_t))
-            self._reference_rows = None
+        # worlds started from the motion data begin with the reference window that led to their state
+        wp.launch(
+            resets.copy_reference_windows_kernel,
+            dim=b.amp_window.shape,
+            inputs=[self._reference_window, self.reference_motion],
+            outputs=[b.amp_window],
+            device=dev,
+        )
 
     def _reset_done_worlds(self) -> None:
         """Reset the worlds flagged in ``buf.done`` (masked kernels; no host sync)."""
         b, s, dev = self.buf, self.sim.buffers, self.wp_device
-        done_t = b.done_t.bool()
-        mask_t = wp.to_torch(s.reset_mask)
-        mask_t.copy_(done_t)
-        self._sample_initial_states(done_t)
-        if self.randomize:
-            self._randomization_pending_t.logical_or_(b.done_t.bool())
-            self._steps_since_randomization += 1
-            if self._steps_since_randomization >= self._randomization_interval:
-                self._randomize(self._randomization_pending)
-                self._randomization_pending_t.zero_()
-                self._steps_since_randomization = 0
-        # clear MuJoCo's per-world warm-start/actuator buffers (a diverged world must not poison its restart);
-        # Newton's mask has one extra slot for the global world
-        self._solver_reset_mask_t[: self.num_envs].copy_(done_t)
+        wp.launch(
+            resets.sample_reset_states_kernel,
+            dim=self.num_envs,
+            inputs=[b.done, self.reset_params, self.reference_motion, self._default_pos23, self.seed + 4,
+                    b.reset_counter, int(self.randomize)],
+            outputs=[s.reset_mask, self._solver_reset_mask, self._randomization_pending, s.reset_root_pos,
+                     s.reset_root_quat, s.reset_root_lin_vel, s.reset_root_ang_vel, s.reset_joint_pos,
+                     s.reset_joint_vel, s.reset_wheel_vel, self._reference_window],
+            device=dev,
+        )
+        launch_advance_counter(b.reset_counter, device=dev)
+        # clear MuJoCo's per-world warm-start/actuator buffers (a diverged world must not poison its restart)
         self.sim.solver.reset(self.sim.state_0, world_mask=self._solver_reset_mask, flags=0)
         self.sim.apply_reset()
         self._gather_controlled()
@@ -414,50 +473,20 @@ class SkateEnv(VecEnv):
             outputs=[b.actions, b.prev_actions, b.prev_joint_vel, b.episode_time, b.episode_steps],
             device=dev,
         )
-        b.episode_sums_t.mul_((~done_t).unsqueeze(1).to(b.episode_sums_t.dtype))
+        wp.launch(
+            episode.clear_episode_sums_kernel, dim=b.episode_sums.shape, inputs=[b.done], outputs=[b.episode_sums],
+            device=dev,
+        )
         filters.launch_reset_velocity_filters(self.frame, self.filters, b.done, device=dev)
         reward_state.launch_reset_reward_state(self.frame, self.reward_state, b.done, device=dev)
         commands.launch_reset_commands(self.command_state, b.done, device=dev)
 
-    def _sample_initial_states(self, done: torch.Tensor) -> None:
-        """Fill ``sim.buffers.reset_*`` for all worlds (only masked rows are used): reference or default."""
-        s = self.sim.buffers
-        n, g, dev = self.num_envs, self._generator, self.device
-        root_pos = wp.to_torch(s.reset_root_pos)
-        root_quat = wp.to_torch(s.reset_root_quat)
-        lin_vel = wp.to_torch(s.reset_root_lin_vel)
-        ang_vel = wp.to_torch(s.reset_root_ang_vel)
-        joint_pos = wp.to_torch(s.reset_joint_pos)
-        joint_vel = wp.to_torch(s.reset_joint_vel)
-        wheel_vel = wp.to_torch(s.reset_wheel_vel)
-        # default crouch with small noise
-        yaw = (torch.rand(n, device=dev, generator=g) - 0.5) * 0.2
-        root_quat.zero_()
-        root_quat[:, 2] = torch.sin(yaw / 2)
-        root_quat[:, 3] = torch.cos(yaw / 2)
-        root_pos.zero_()
-        root_pos[:, 2] = self._default_height
-        joint_pos.copy_(self._default_pos_t + (torch.rand((n, 23), device=dev, generator=g) - 0.5) * 0.1)
-        lin_vel.zero_()
-        ang_vel.zero_()
-        joint_vel.zero_()
-        wheel_vel.zero_()
-        self._reference_rows = None
-        if self.reference_init_fraction > 0.0:
-            ref = self.motion.sample_states(n)
-            use = (torch.rand(n, device=dev, generator=g) < self.reference_init_fraction) & done
-            rows = use.unsqueeze(1)
-            root_pos.copy_(torch.where(rows, ref["root_pos"] * self._height_only, root_pos))  # keep z, start at x=y=0
-            root_quat.copy_(torch.where(rows, ref["root_quat_xyzw"], root_quat))
-            lin_vel.copy_(torch.where(rows, ref["root_lin_vel_w"], lin_vel))
-            ang_vel.copy_(torch.where(rows, ref["root_ang_vel_w"], ang_vel))
-            joint_pos.copy_(torch.where(rows, ref["joint_pos"], joint_pos))
-            joint_vel.copy_(torch.where(rows, ref["joint_vel"], joint_vel))
-            # wheels roll with the reference's forward speed, so the first contact does not skid
-            heading = _yaw_forward(ref["root_quat_xyzw"])
-            rolling = (ref["root_lin_vel_w"][:, :2] * heading).sum(dim=1) / self.sim.cfg.skate.wheel_radius
-            wheel_vel.copy_(torch.where(rows, rolling.unsqueeze(1).expand(n, 8), wheel_vel))
-            self._reference_rows = (use, ref["amp_window"])
+    def _apply_pending_randomization(self) -> None:
+        """Domain randomization of the worlds that reset since the last batch (host-side: ``notify_model_changed``
+        re-derives MuJoCo constants, too costly per step; see the ``interval_steps`` docstring)."""
+        self._randomize(self._randomization_pending)
+        self._randomization_pending.zero_()
+        self._steps_since_randomization = 0
 
     def _randomize(self, mask: wp.array) -> None:
         model, lay, b, dev = self.sim.model, self.sim.layout, self.buf, self.wp_device
@@ -519,25 +548,6 @@ class SkateEnv(VecEnv):
         keys += [f"Curriculum/{e.key}" for e in self.cfg.curricula]
         return keys
 
-    def _episode_log(self) -> dict:
-        """Per-term episode reward means (per second) and termination fractions of the worlds ending now.
-
-        A few vector ops on the device, no host sync: when no world ends this step the previous values are
-        kept. The dict holds views of a fresh copy, since rsl-rl's logger keeps every step's dict.
-        """
-        b = self.buf
-        done = b.done_t.to(torch.float32)
-        count = done.sum()
-        episode_seconds = torch.clamp(wp.to_torch(b.episode_time), min=self.dt)
-        reward_means = (b.episode_sums_t * (done / episode_seconds).unsqueeze(1)).sum(dim=0)
-        codes = torch.nn.functional.one_hot(b.reason_t.long(), num_classes=len(TERMINATION_NAMES) + 1)
-        reason_counts = (codes[:, 1:].to(torch.float32) * done.unsqueeze(1)).sum(dim=0)
-        stats = torch.cat([reward_means, reason_counts]) / torch.clamp(count, min=1.0)
-        self._log_vector = torch.where(count > 0, stats, self._log_vector)
-        scales = wp.to_torch(self.curriculum_scales)[self._curriculum_index]
-        values = torch.cat([self._log_vector, scales])
-        return {"log": dict(zip(self._log_names, values.unbind(0), strict=True))}
-
     # ------------------------------------------------------------------ evaluation helpers
 
     def set_command(self, command=None, *, times=None, values=None) -> None:
@@ -580,9 +590,3 @@ class SkateEnv(VecEnv):
     def close(self) -> None:
         """Release nothing explicitly (Warp frees arrays with the object); present for the VecEnv protocol."""
 
-
-def _yaw_forward(quat_xyzw: torch.Tensor) -> torch.Tensor:
-    """Unit forward (x) direction of each quaternion's yaw, [n, 2]."""
-    x, y, z, w = quat_xyzw.unbind(-1)
-    yaw = torch.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return torch.stack([torch.cos(yaw), torch.sin(yaw)], dim=-1)

@@ -527,7 +527,9 @@ class SkateSimulator:
 
     # ------------------------------------------------------------------ stepping
 
-    def _simulate(self) -> None:
+    def simulate(self) -> None:
+        """One control step without a graph of its own (``step`` captures it; the env captures it inside its
+        whole-step graph)."""
         b = self.buffers
         lay = self.layout
         wp.launch(
@@ -638,11 +640,11 @@ class SkateSimulator:
         if self.device.is_cuda and self.cfg.use_cuda_graph:
             if self.graph is None:
                 with wp.ScopedCapture(device=self.device) as capture:
-                    self._simulate()
+                    self.simulate()
                 self.graph = capture.graph
             wp.capture_launch(self.graph)
         else:
-            self._simulate()
+            self.simulate()
 
     def check_overflow(self) -> None:
         """Raise ``ContactOverflowError`` if any world overflowed a solver buffer in the last step (host sync)."""

@@ -134,7 +134,7 @@ class DomainRandomizationCfg:
     wheel_damping_scale: tuple[float, float] = (0.5, 2.0)
     """Multiplier of the wheel bearing damping."""
     interval_steps: int = 24
-    """Apply the draws of worlds that reset every this many env steps (1 = at the reset step itself).
+    """Apply the draws of worlds that reset every this many env steps (1 = before their first physics step).
 
     Telling MuJoCo Warp about new masses re-runs its ``set_const`` for every world (86 ms per call on CPU,
     the largest single cost of an env step on GPU), so worlds that reset are re-randomized in batches: one

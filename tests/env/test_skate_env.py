@@ -123,3 +123,17 @@ def test_evaluation_config_is_nominal():
     env.set_command((0.3, 0.0, 0.0))
     env.step(torch.zeros(2, 21))
     np.testing.assert_allclose(env.buf.command.numpy()[:, 0], 0.3)
+
+
+def test_reference_state_initialisation_starts_from_dataset_frames():
+    dataset = MotionDataset(default_dataset_path("pump"), device="cpu", seed=0)
+    env = SkateEnv(GAITS["pump"](), num_envs=4, device="cpu", seed=3, motion=dataset, reference_init_fraction=1.0)
+    windows = env._reference_window.numpy()
+    assert np.all(windows >= 0)
+    # the AMP history is the dataset window that led to the state, and the state is that window's last frame
+    np.testing.assert_array_equal(env.buf.amp_obs_t.numpy(), dataset.amp_windows.numpy()[windows])
+    frames = dataset.window_end.numpy()[windows]
+    np.testing.assert_allclose(env.sim.buffers.root_pos_w.numpy()[:, 2], dataset.states["root_pos"].numpy()[frames, 2],
+                               atol=1e-5)
+    np.testing.assert_allclose(env.sim.buffers.joint_pos.numpy(), dataset.states["joint_pos"].numpy()[frames],
+                               atol=1e-5)

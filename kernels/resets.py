@@ -1,0 +1,184 @@
+"""Initial states of the worlds that reset, drawn on the device (no torch, no host sync: CUDA-graph safe).
+
+For each world in ``done`` (``wp.randf`` on ``world_rng(seed, counter, world)``, called inline so a captured
+graph replays fresh draws):
+
+- with probability ``reference_fraction`` (and a dataset present): reference-state initialisation from a uniformly
+  drawn AMP window of the gait's motion dataset. The world starts at that window's newest frame: root height,
+  orientation and world velocities, 23 joint positions/velocities, at x = y = 0; every wheel spins at the
+  reference's forward speed over the wheel radius (the first contact must not skid). ``reference_window[world]``
+  keeps the window index so the env can prefill the AMP history with it (``copy_reference_windows_kernel``).
+- otherwise the default skating crouch: height ``default_height``, yaw U(±yaw_range/2), every joint
+  U(±joint_noise/2) around the default pose, at rest (``reference_window = -1``).
+
+The same kernel writes the reset masks Newton needs (``bool``, the solver's has one extra global-world slot that
+stays false) and marks the world for the next batched domain randomization.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from newton_skate.kernels.amp import AMP_FRAME_SIZE, AMP_WINDOW_LENGTH
+from newton_skate.kernels.math import NUM_WHEELS, world_rng, yaw_from_quat
+
+NUM_BODY_JOINTS = 23
+
+
+@wp.struct
+class ReferenceMotion:
+    """A gait's motion dataset on the device: frame states and AMP windows (``MotionDataset``'s arrays)."""
+
+    root_pos: wp.array[wp.vec3]
+    root_quat: wp.array[wp.quat]
+    root_lin_vel: wp.array[wp.vec3]
+    root_ang_vel: wp.array[wp.vec3]
+    joint_pos: wp.array2d[float]
+    joint_vel: wp.array2d[float]
+    window_end: wp.array[wp.int32]
+    """Frame index of each window's newest frame."""
+    amp_windows: wp.array3d[float]
+    """[N, window length, frame size], oldest frame first."""
+    num_windows: int
+    """0: no dataset (every reset uses the default crouch)."""
+
+
+@wp.struct
+class ResetParams:
+    """How default and reference initial states are drawn."""
+
+    default_height: float
+    """[m] trunk height with the wheels on the ground in the default crouch."""
+    yaw_range: float
+    """[rad] width of the uniform initial-yaw interval around 0."""
+    joint_noise: float
+    """[rad] width of the uniform joint-position noise interval around the default pose."""
+    reference_fraction: float
+    """Probability that a resetting world starts from the motion dataset."""
+    wheel_radius: float
+    """[m]."""
+
+
+def make_reset_params(
+    *, default_height: float, yaw_range: float, joint_noise: float, reference_fraction: float, wheel_radius: float
+) -> ResetParams:
+    """Fill ``ResetParams``; the fraction must lie in [0, 1] and the widths be >= 0."""
+    if not 0.0 <= reference_fraction <= 1.0:
+        raise ValueError(f"reference_fraction must lie in [0, 1], got {reference_fraction}")
+    if yaw_range < 0.0 or joint_noise < 0.0:
+        raise ValueError(f"yaw_range and joint_noise must be >= 0, got {yaw_range}, {joint_noise}")
+    params = ResetParams()
+    params.default_height = float(default_height)
+    params.yaw_range = float(yaw_range)
+    params.joint_noise = float(joint_noise)
+    params.reference_fraction = float(reference_fraction)
+    params.wheel_radius = float(wheel_radius)
+    return params
+
+
+def make_reference_motion(dataset, device) -> ReferenceMotion:
+    """Warp arrays over a ``MotionDataset``'s tensors (zero-copy on the same device), or an empty stand-in for
+    ``None`` (one zero frame, ``num_windows = 0``)."""
+    import torch  # only for the dtype of the window index copy; the kernels never touch torch
+    motion = ReferenceMotion()
+    if dataset is None:
+        motion.root_pos = wp.zeros(1, dtype=wp.vec3, device=device)
+        motion.root_quat = wp.array(np.array([[0.0, 0.0, 0.0, 1.0]], np.float32), dtype=wp.quat, device=device)
+        motion.root_lin_vel = wp.zeros(1, dtype=wp.vec3, device=device)
+        motion.root_ang_vel = wp.zeros(1, dtype=wp.vec3, device=device)
+        motion.joint_pos = wp.zeros((1, NUM_BODY_JOINTS), dtype=float, device=device)
+        motion.joint_vel = wp.zeros((1, NUM_BODY_JOINTS), dtype=float, device=device)
+        motion.window_end = wp.zeros(1, dtype=wp.int32, device=device)
+        motion.amp_windows = wp.zeros((1, 1, 1), dtype=float, device=device)
+        motion.num_windows = 0
+        return motion
+    states = dataset.states
+    as_warp = lambda tensor, dtype: wp.from_torch(tensor.contiguous(), dtype=wp.float32 if dtype is float else dtype)  # noqa: E731
+    motion.root_pos = as_warp(states["root_pos"], wp.vec3)
+    motion.root_quat = as_warp(states["root_quat_xyzw"], wp.quat)
+    motion.root_lin_vel = as_warp(states["root_lin_vel_w"], wp.vec3)
+    motion.root_ang_vel = as_warp(states["root_ang_vel_w"], wp.vec3)
+    motion.joint_pos = as_warp(states["joint_pos"], float)
+    motion.joint_vel = as_warp(states["joint_vel"], float)
+    motion.window_end = as_warp(dataset.window_end.to(torch.int32), wp.int32)  # the dataset keeps int64 indices
+    motion.amp_windows = as_warp(dataset.amp_windows.view(-1, AMP_WINDOW_LENGTH, AMP_FRAME_SIZE), float)
+    motion.num_windows = int(dataset.num_windows)
+    return motion
+
+
+@wp.kernel
+def sample_reset_states_kernel(
+    done: wp.array[wp.int32],
+    params: ResetParams,
+    motion: ReferenceMotion,
+    default_joint_pos: wp.array[float],
+    seed: int,
+    counter: wp.array[wp.int32],
+    mark_randomization: int,
+    # outputs
+    reset_mask: wp.array[wp.bool],
+    solver_reset_mask: wp.array[wp.bool],
+    randomization_pending: wp.array[wp.int32],
+    root_pos: wp.array[wp.vec3],
+    root_quat: wp.array[wp.quat],
+    root_lin_vel: wp.array[wp.vec3],
+    root_ang_vel: wp.array[wp.vec3],
+    joint_pos: wp.array2d[float],
+    joint_vel: wp.array2d[float],
+    wheel_vel: wp.array2d[float],
+    reference_window: wp.array[wp.int32],
+):
+    world = wp.tid()
+    resetting = done[world] != 0
+    reset_mask[world] = resetting
+    solver_reset_mask[world] = resetting
+    reference_window[world] = -1
+    if not resetting:
+        return
+    if mark_randomization != 0:
+        randomization_pending[world] = 1
+    rng = world_rng(seed, counter[0], world)
+    use_reference = wp.randf(rng) < params.reference_fraction
+    if motion.num_windows > 0 and use_reference:
+        window = wp.randi(rng, 0, motion.num_windows)
+        frame = motion.window_end[window]
+        q = motion.root_quat[frame]
+        v = motion.root_lin_vel[frame]
+        root_pos[world] = wp.vec3(0.0, 0.0, motion.root_pos[frame][2])  # keep the height, start at x = y = 0
+        root_quat[world] = q
+        root_lin_vel[world] = v
+        root_ang_vel[world] = motion.root_ang_vel[frame]
+        for j in range(NUM_BODY_JOINTS):
+            joint_pos[world, j] = motion.joint_pos[frame, j]
+            joint_vel[world, j] = motion.joint_vel[frame, j]
+        yaw = yaw_from_quat(q)
+        rolling = (v[0] * wp.cos(yaw) + v[1] * wp.sin(yaw)) / params.wheel_radius
+        for k in range(NUM_WHEELS):
+            wheel_vel[world, k] = rolling
+        reference_window[world] = window
+    else:
+        yaw = (wp.randf(rng) - 0.5) * params.yaw_range
+        root_pos[world] = wp.vec3(0.0, 0.0, params.default_height)
+        root_quat[world] = wp.quat(0.0, 0.0, wp.sin(0.5 * yaw), wp.cos(0.5 * yaw))
+        root_lin_vel[world] = wp.vec3(0.0, 0.0, 0.0)
+        root_ang_vel[world] = wp.vec3(0.0, 0.0, 0.0)
+        for j in range(NUM_BODY_JOINTS):
+            joint_pos[world, j] = default_joint_pos[j] + (wp.randf(rng) - 0.5) * params.joint_noise
+            joint_vel[world, j] = 0.0
+        for k in range(NUM_WHEELS):
+            wheel_vel[world, k] = 0.0
+
+
+@wp.kernel
+def copy_reference_windows_kernel(
+    reference_window: wp.array[wp.int32],
+    motion: ReferenceMotion,
+    # output
+    amp_window: wp.array3d[float],
+):
+    world, step, i = wp.tid()
+    window = reference_window[world]
+    if window < 0:
+        return
+    amp_window[world, step, i] = motion.amp_windows[window, step, i]
