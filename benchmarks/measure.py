@@ -78,6 +78,10 @@ class BenchmarkRow:
     train_env_steps_per_s: float = NAN
     train_iteration_s: float = NAN
     """Mean wall time of one timed PPO+AMP iteration [s]."""
+    train_update_s: float = NAN
+    """Of which the learning update (AMP normalizer + discriminator + PPO) [s]; the rest is the rollout."""
+    train_disc_update_s: float = NAN
+    """Of which the discriminator's epochs [s]."""
     contacts_mean: float = NAN
     contacts_max: float = NAN
     constraint_rows_mean: float = NAN
@@ -216,8 +220,14 @@ def _measure_into(row: BenchmarkRow, holder: dict, wheel_model: str, num_worlds:
         holder["runner"] = runner
         row.num_steps_per_env = runner.cfg["num_steps_per_env"]
         row.train_iterations = settings.train_iterations
-        seconds = time_training(runner, iterations=settings.train_iterations, warmup=settings.train_warmup)
+        if settings.train_warmup > 0:
+            runner.learn(settings.train_warmup)
+        update_timer = _SyncTimer(runner.alg, "update", device)
+        disc_timer = _SyncTimer(runner.alg, "_update_discriminator", device)
+        seconds = time_training(runner, iterations=settings.train_iterations, warmup=0)
         row.train_iteration_s = seconds / settings.train_iterations
+        row.train_update_s = update_timer.seconds / settings.train_iterations
+        row.train_disc_update_s = disc_timer.seconds / settings.train_iterations
         row.train_env_steps_per_s = num_worlds * row.num_steps_per_env * settings.train_iterations / seconds
 
 
@@ -277,6 +287,26 @@ def make_runner(env, motion, settings: BenchmarkSettings):
         runner = OnPolicyRunner(env, build_train_cfg(cfg), log_dir=None, device=env.device)
     runner.alg.set_motion_reference(motion)
     return runner
+
+
+class _SyncTimer:
+    """Wrap ``owner.name`` (on the instance) to add up its wall time between device syncs.
+
+    rsl-rl's update ends in host reads of its losses anyway, so the syncs add no wait the loop did not have."""
+
+    def __init__(self, owner, name: str, device: str):
+        self.seconds = 0.0
+        inner = getattr(owner, name)
+
+        def timed(*args, **kwargs):
+            synchronize(device)
+            start = time.perf_counter()
+            out = inner(*args, **kwargs)
+            synchronize(device)
+            self.seconds += time.perf_counter() - start
+            return out
+
+        setattr(owner, name, timed)
 
 
 def time_training(runner, *, iterations: int, warmup: int) -> float:

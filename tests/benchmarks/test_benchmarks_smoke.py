@@ -45,6 +45,9 @@ def test_throughput_sweep_cpu_smoke(tmp_path):
         assert float(record["contacts_max"]) < float(record["constraint_rows_max"]) <= float(record["njmax"])
         assert math.isnan(float(record["gpu_mem_gib"]))  # CPU: no GPU memory
         assert int(record["num_steps_per_env"]) == 2 and int(record["train_iterations"]) == 1
+        # the iteration splits into rollout + update, and the discriminator's epochs are part of the update
+        assert 0.0 < float(record["train_disc_update_s"]) < float(record["train_update_s"])
+        assert float(record["train_update_s"]) < float(record["train_iteration_s"])
     assert png_path is not None and png_path.is_file() and png_path.stat().st_size > 10_000
 
     # the CSV reads back into the same rows, and the verdict (no slices:9 here) says "n/a", not PASS/FAIL
