@@ -123,6 +123,9 @@ class AMPPPO(PPO):
         """Return the windows ``[num_envs, dim]`` that close this step: terminal ones for worlds that reset."""
         windows = obs[self.amp_cfg.obs_group]
         env_ids = extras.get("terminal_amp_env_ids")
+        if env_ids is not None and env_ids.numel() == windows.shape[0]:
+            # our env hands over every world's closing window (ids = arange): no scatter needed
+            return extras["terminal_amp_obs"].to(self.device, windows.dtype)
         if env_ids is not None and env_ids.numel() > 0:
             windows = windows.clone()
             windows[env_ids.to(self.device)] = extras["terminal_amp_obs"].to(self.device, windows.dtype)

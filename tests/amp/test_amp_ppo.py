@@ -92,6 +92,18 @@ def test_reset_world_scores_its_terminal_window(point_mass_env, circle_motion):
     torch.testing.assert_close(alg.storage.rewards[0].squeeze(-1), expected)
 
 
+def test_terminal_windows_of_every_world_replace_the_observed_ones(point_mass_env):
+    env = point_mass_env(4)
+    alg = make_runner(env).alg
+    obs = env.get_observations()
+    terminal = torch.randn(4, obs["amp"].shape[1])
+    scored = alg.scored_amp_windows(obs, {"terminal_amp_obs": terminal, "terminal_amp_env_ids": torch.arange(4)})
+    torch.testing.assert_close(scored, terminal, rtol=0, atol=0)
+    partial = alg.scored_amp_windows(obs, {"terminal_amp_obs": terminal[2:3], "terminal_amp_env_ids": torch.tensor([2])})
+    torch.testing.assert_close(partial[2], terminal[2], rtol=0, atol=0)
+    torch.testing.assert_close(partial[[0, 1, 3]], obs["amp"][[0, 1, 3]], rtol=0, atol=0)
+
+
 def test_update_reports_amp_terms_and_keeps_d_learning_rate(point_mass_env, circle_motion):
     env = point_mass_env(16)
     runner = make_runner(env)
