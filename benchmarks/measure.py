@@ -59,6 +59,8 @@ class BenchmarkSettings:
     """Capture the physics substeps in a CUDA graph (GPU only)."""
     seed: int = 0
     """Seed of the env, the random actions and torch (network initialisation)."""
+    mixed_precision: bool = False
+    """bf16 autocast in the PPO and discriminator updates (``PPOCfg.use_mixed_precision``)."""
 
 
 @dataclass(kw_only=True)
@@ -103,7 +105,9 @@ class BenchmarkRow:
     train_iterations: int = 0
     num_steps_per_env: int = 0
     cuda_graph: int = 0
-    """1 when the physics substeps ran as a captured CUDA graph."""
+    """1 when the env step ran as a captured CUDA graph."""
+    mixed_precision: int = 0
+    """1 when the updates ran under bf16 autocast."""
 
 
 COLUMNS = tuple(f.name for f in dataclasses.fields(BenchmarkRow))
@@ -163,6 +167,7 @@ def measure_config(wheel_model: str, num_worlds: int, settings: BenchmarkSetting
     )
     is_cuda = wp.get_device(device).is_cuda
     row.cuda_graph = int(is_cuda and settings.cuda_graph)
+    row.mixed_precision = int(settings.mixed_precision)
     if is_cuda:
         torch.cuda.empty_cache()
         torch.cuda.reset_peak_memory_stats(device)
@@ -282,6 +287,7 @@ def make_runner(env, motion, settings: BenchmarkSettings):
     cfg = RUNNER_CFGS[settings.gait]()
     if settings.num_steps_per_env is not None:
         cfg.num_steps_per_env = settings.num_steps_per_env
+    cfg.ppo.use_mixed_precision = settings.mixed_precision
     torch.manual_seed(settings.seed)
     with contextlib.redirect_stdout(io.StringIO()):  # model summaries
         runner = OnPolicyRunner(env, build_train_cfg(cfg), log_dir=None, device=env.device)

@@ -168,7 +168,10 @@ class AMPPPO(PPO):
         for _ in range(num_epochs * num_mini_batches):
             z_pi = self.amp_replay_buffer.sample(batch_size)
             z_ref = self._sample_reference(batch_size)
-            terms = self.discriminator.compute_loss(z_ref, z_pi)
+            with torch.amp.autocast(
+                device_type=torch.device(self.device).type, enabled=self.use_mixed_precision, dtype=torch.bfloat16
+            ):
+                terms = self.discriminator.compute_loss(z_ref, z_pi)
             self.discriminator_optimizer.zero_grad()
             terms.loss.backward()
             if self.is_multi_gpu:

@@ -130,7 +130,7 @@ class Discriminator(nn.Module):
     ) -> DiscriminatorLoss:
         """Compute L_D on raw reference and policy windows ``[batch, input_dim]`` (normalized here, once)."""
         return discriminator_loss(
-            self.mlp,
+            lambda z: self.mlp(z).float(),  # under autocast the matmuls run in bf16, the loss stays float32
             self.normalizer(z_ref),
             self.normalizer(z_pi),
             eta=self.eta,

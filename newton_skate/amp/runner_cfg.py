@@ -87,6 +87,10 @@ class PPOCfg:
     """KL-adaptive learning rate (paper)."""
     desired_kl: float = 0.01
     normalize_advantage_per_mini_batch: bool = False
+    use_mixed_precision: bool = False
+    """bf16 autocast of the update's forward passes: rsl-rl's own flag for actor and critic, which AMPPPO also
+    applies to the discriminator's loss (scores and the loss itself stay float32). Off by default: a speed
+    option measured by ``benchmarks.throughput --mixed-precision``."""
 
 
 @dataclass(kw_only=True)

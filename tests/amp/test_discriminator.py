@@ -125,3 +125,17 @@ def test_one_normalizer_for_reference_policy_interpolates_and_reward():
     # The reward scores raw windows through the same normalizer
     expected_reward = 2.0 * (1.0 + torch.tanh(0.4 * disc.mlp(normalize(z_pi)).squeeze(-1)))
     torch.testing.assert_close(disc.reward(z_pi), expected_reward.detach())
+
+
+def test_loss_under_bf16_autocast_stays_float32_and_close():
+    torch.manual_seed(0)
+    disc = Discriminator(12, (64, 32), "elu", eta=0.4, lambda_gp=10.0, reward_scale=2.0)
+    z_ref, z_pi = torch.randn(256, 12), torch.randn(256, 12) + 0.5
+    eps = torch.rand(256, 1)
+    full = disc.compute_loss(z_ref, z_pi, eps=eps)
+    with torch.amp.autocast(device_type="cpu", dtype=torch.bfloat16):
+        mixed = disc.compute_loss(z_ref, z_pi, eps=eps)
+    assert mixed.loss.dtype == torch.float32
+    torch.testing.assert_close(mixed.loss, full.loss, rtol=3e-2, atol=3e-2)
+    mixed.loss.backward()
+    assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in disc.parameters())
