@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import newton
 import numpy as np
@@ -295,11 +296,9 @@ class SkateEnv(VecEnv):
             self._steps_since_randomization += 1
             if self._steps_since_randomization >= self._randomization_interval:
                 self._apply_pending_randomization()
+        if self.use_cuda_graph and self._graph is None:
+            self._capture_step()
         if self.use_cuda_graph:
-            if self._graph is None:
-                with wp.ScopedCapture(device=self.wp_device) as capture:
-                    self._advance()
-                self._graph = capture.graph
             wp.capture_launch(self._graph)
         else:
             self._advance()
@@ -311,6 +310,24 @@ class SkateEnv(VecEnv):
         return self.get_observations(), b.reward_t, b.done_t, extras
 
     # ------------------------------------------------------------------ pieces of step
+
+    def _capture_step(self) -> None:
+        """Capture ``_advance`` as a CUDA graph; if capturing fails, say why and step without a graph.
+
+        Capturing records launches without running them, so after a failed capture nothing has changed."""
+        try:
+            with wp.ScopedCapture(device=self.wp_device) as capture:
+                self._advance()
+        except Exception as error:  # noqa: BLE001 -- any capture failure leaves a correct (slower) eager path
+            warnings.warn(
+                f"CUDA graph capture of the env step failed ({type(error).__name__}: {error}); stepping without a "
+                "graph (slower). Set env.use_cuda_graph = False to silence this.",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            self.use_cuda_graph = False
+            return
+        self._graph = capture.graph
 
     def _advance(self) -> None:
         """The device part of ``step``: only Warp launches on fixed arrays, so it can be one CUDA graph."""
