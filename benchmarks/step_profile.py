@@ -6,7 +6,8 @@
 Each part is wrapped (on the instance, nothing in the package changes) with ``synchronize → run → synchronize``,
 so a part's time is its own GPU + host time; the sum is the fully serialized step (run without the whole-step
 CUDA graph: a sync cannot sit inside a graph). Before the wrapping, the ordinary step time is measured with the
-graph as configured and without it: their ratio is what replaying the step as one graph buys. Writes ``<out-dir>/<tag>_step_profile.json``.
+graph as configured and without it: their ratio is what replaying the step as one graph buys.
+Writes ``<out-dir>/<tag>_step_profile.json``.
 """
 
 from __future__ import annotations

@@ -19,8 +19,8 @@ Rewards are sanitized (non-finite → 0) and summed per episode on the device; t
 
 Resets (``kernels/resets.py``, drawn on the device): a fraction ``reference_init_fraction`` (0.8) of resetting
 worlds start from a random frame of the gait's motion dataset (root pose, velocities, joints; their AMP history
-is prefilled with the reference window), the rest from the default crouch with small noise. "Simulation step" for the curricula = one call of
-``step`` (all worlds share the counter).
+is prefilled with the reference window), the rest from the default crouch with small noise. "Simulation step"
+for the curricula = one call of ``step`` (all worlds share the counter).
 """
 
 from __future__ import annotations

@@ -99,7 +99,8 @@ def test_terminal_windows_of_every_world_replace_the_observed_ones(point_mass_en
     terminal = torch.randn(4, obs["amp"].shape[1])
     scored = alg.scored_amp_windows(obs, {"terminal_amp_obs": terminal, "terminal_amp_env_ids": torch.arange(4)})
     torch.testing.assert_close(scored, terminal, rtol=0, atol=0)
-    partial = alg.scored_amp_windows(obs, {"terminal_amp_obs": terminal[2:3], "terminal_amp_env_ids": torch.tensor([2])})
+    one_world = {"terminal_amp_obs": terminal[2:3], "terminal_amp_env_ids": torch.tensor([2])}
+    partial = alg.scored_amp_windows(obs, one_world)
     torch.testing.assert_close(partial[2], terminal[2], rtol=0, atol=0)
     torch.testing.assert_close(partial[[0, 1, 3]], obs["amp"][[0, 1, 3]], rtol=0, atol=0)
 
