@@ -113,6 +113,9 @@ class AMPRunnerCfg:
     """Optional suffix shown in the console log."""
     logger: str = "tensorboard"
     """rsl-rl log writer."""
+    torch_compile_mode: str | None = None
+    """rsl-rl's ``torch.compile`` of actor and critic (``default`` or ``max-autotune-no-cudagraphs``); None: off. The
+    discriminator stays eager: its gradient penalty needs double backward, which ``torch.compile`` does not do."""
     actor_hidden_dims: tuple[int, ...] = (512, 256, 128)
     critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
     activation: str = "elu"
@@ -151,7 +154,7 @@ def build_train_cfg(cfg: AMPRunnerCfg) -> dict[str, Any]:
         "run_name": cfg.run_name,
         "logger": cfg.logger,
         "check_for_nan": True,
-        "torch_compile_mode": None,
+        "torch_compile_mode": cfg.torch_compile_mode,
         "obs_groups": {"actor": list(cfg.policy_obs_groups), "critic": list(cfg.critic_obs_groups)},
         "actor": {
             **model_common,

@@ -57,6 +57,8 @@ class TrainArgs:
     """Multi-GPU with torchrun: one process per GPU, each with its own worlds (NCCL; gloo on CPU)."""
     max_minutes: float | None = None
     """Wall-clock budget: stop (save, export) after the iteration that ends past it, even before max_iterations."""
+    torch_compile_mode: Literal["default", "max-autotune-no-cudagraphs"] | None = None
+    """torch.compile actor and critic through rsl-rl (None: eager)."""
     mixed_precision: bool = False
     """bf16 autocast in the PPO and discriminator updates (see ``PPOCfg.use_mixed_precision``)."""
     tf32: bool = True
@@ -109,6 +111,7 @@ def build_run(args: TrainArgs):
     elif not on_gpu:
         learner.max_iterations = CPU_DEFAULT_ITERATIONS
     learner.ppo.use_mixed_precision = args.mixed_precision
+    learner.torch_compile_mode = args.torch_compile_mode
     if args.num_steps_per_env is not None:
         learner.num_steps_per_env = args.num_steps_per_env
     if args.save_interval is not None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import glob
+import math
 import os
 import socket
 
@@ -19,9 +20,10 @@ from newton_skate.amp.runner_cfg import build_train_cfg, pump_glide_runner_cfg
 from .conftest import AMP_DIM, NUM_AMP_FRAMES, CircleMotion, PointMassEnv
 
 
-def tiny_train_cfg() -> dict:
+def tiny_train_cfg(*, mixed_precision: bool = False) -> dict:
     """Pump Glide learner config shrunk to test size (small nets, short rollouts, checkpoint every iteration)."""
     cfg = pump_glide_runner_cfg()
+    cfg.ppo.use_mixed_precision = mixed_precision
     cfg.num_steps_per_env = 8
     cfg.save_interval = 1
     cfg.actor_hidden_dims = (32, 32)
@@ -33,10 +35,10 @@ def tiny_train_cfg() -> dict:
     return build_train_cfg(cfg)
 
 
-def make_runner(env, log_dir: str | None = None) -> OnPolicyRunner:
+def make_runner(env, log_dir: str | None = None, *, mixed_precision: bool = False) -> OnPolicyRunner:
     """Build the runner exactly as train.py does."""
     torch.manual_seed(0)
-    return OnPolicyRunner(env, tiny_train_cfg(), log_dir=log_dir, device="cpu")
+    return OnPolicyRunner(env, tiny_train_cfg(mixed_precision=mixed_precision), log_dir=log_dir, device="cpu")
 
 
 def assert_states_equal(actual, expected, path: str = "") -> None:
@@ -105,9 +107,11 @@ def test_terminal_windows_of_every_world_replace_the_observed_ones(point_mass_en
     torch.testing.assert_close(partial[[0, 1, 3]], obs["amp"][[0, 1, 3]], rtol=0, atol=0)
 
 
-def test_update_reports_amp_terms_and_keeps_d_learning_rate(point_mass_env, circle_motion):
+@pytest.mark.parametrize("mixed_precision", [False, True])
+def test_update_reports_amp_terms_and_keeps_d_learning_rate(point_mass_env, circle_motion, mixed_precision):
     env = point_mass_env(16)
-    runner = make_runner(env)
+    runner = make_runner(env, mixed_precision=mixed_precision)
+    assert runner.alg.use_mixed_precision is mixed_precision
     alg = runner.alg
     with pytest.raises(RuntimeError, match="set_motion_reference"):
         alg.update()
@@ -128,6 +132,7 @@ def test_update_reports_amp_terms_and_keeps_d_learning_rate(point_mass_env, circ
     assert {"value", "surrogate", "entropy"} <= loss_dict.keys()
     assert loss_dict["task_reward"] == pytest.approx(task_sum / (16 * 8), rel=1e-5)
     assert 0.0 < loss_dict["amp_reward"] < 4.0
+    assert all(math.isfinite(v) for v in loss_dict.values())
     assert any(not torch.equal(a, b) for a, b in zip(d_before, alg.discriminator.parameters(), strict=True))
     # The normalizer saw this rollout's 128 policy windows and 128 reference windows
     assert alg.discriminator.normalizer.count.item() == 2 * 16 * 8

@@ -43,6 +43,10 @@ def test_train_cfg_dict_has_the_runner_keys(gait):
     cfg = RUNNER_CFGS[gait]()
     assert AMPCfg.from_dict(train_cfg["algorithm"]["amp_cfg"]) == cfg.amp
     assert json.loads(json.dumps(train_cfg)) == train_cfg
+    # speed options pass through to rsl-rl's own keys
+    cfg.ppo.use_mixed_precision, cfg.torch_compile_mode = True, "default"
+    fast = build_train_cfg(cfg)
+    assert fast["algorithm"]["use_mixed_precision"] is True and fast["torch_compile_mode"] == "default"
 
 
 def test_train_cfg_dict_dumps_to_yaml():
