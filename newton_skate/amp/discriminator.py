@@ -63,8 +63,8 @@ def discriminator_loss(
     """
     if z_ref.shape != z_pi.shape:
         raise ValueError(f"Reference and policy batches must have the same shape, got {z_ref.shape} and {z_pi.shape}.")
-    d_ref = logits(z_ref).reshape(-1)
-    d_pi = logits(z_pi).reshape(-1)
+    # one forward pass for both batches (a larger GEMM instead of two)
+    d_ref, d_pi = logits(torch.cat([z_ref, z_pi])).reshape(-1).split(z_ref.shape[0])
     # Bounded adversarial term: -E_ref[tanh(eta D(z))] + E_pi[tanh(eta D(z))]
     adversarial = -torch.tanh(eta * d_ref).mean() + torch.tanh(eta * d_pi).mean()
     # eps ~ U(0, 1), one per sample
