@@ -40,9 +40,11 @@ def test_throughput_sweep_cpu_smoke(tmp_path):
         assert record["device_name"] == "cpu" and record["tag"] == "smoke"
         for name in RATE_COLUMNS:
             assert_rate(float(record[name]), name)
-        # every world touches the ground with its wheels; constraint rows include the contacts' rows
-        assert 1.0 <= float(record["contacts_mean"]) <= float(record["contacts_max"]) <= float(record["nconmax"])
-        assert float(record["contacts_max"]) < float(record["constraint_rows_max"]) <= float(record["njmax"])
+        # the wheels carry the robot, so there are contacts every step; a pyramidal-cone contact is 4 constraint
+        # rows (condim 3), and the only other rows are joint limits (at most one per side of the 23 joints)
+        contacts, constraint_rows = float(record["contacts_mean"]), float(record["constraint_rows_mean"])
+        assert contacts >= 1.0
+        assert 4.0 * contacts <= constraint_rows <= 4.0 * contacts + 2 * 23
         assert math.isnan(float(record["gpu_mem_gib"]))  # CPU: no GPU memory
         assert int(record["num_steps_per_env"]) == 2 and int(record["train_iterations"]) == 1
         # the iteration splits into rollout + update, and the discriminator's epochs are part of the update
