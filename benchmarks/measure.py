@@ -227,8 +227,8 @@ def _measure_into(row: BenchmarkRow, holder: dict, wheel_model: str, num_worlds:
         row.train_iterations = settings.train_iterations
         if settings.train_warmup > 0:
             runner.learn(settings.train_warmup)
-        update_timer = _SyncTimer(runner.alg, "update", device)
-        disc_timer = _SyncTimer(runner.alg, "_update_discriminator", device)
+        update_timer = SyncTimer(runner.alg, "update", device)
+        disc_timer = SyncTimer(runner.alg, "_update_discriminator", device)
         seconds = time_training(runner, iterations=settings.train_iterations, warmup=0)
         row.train_iteration_s = seconds / settings.train_iterations
         row.train_update_s = update_timer.seconds / settings.train_iterations
@@ -295,8 +295,8 @@ def make_runner(env, motion, settings: BenchmarkSettings):
     return runner
 
 
-class _SyncTimer:
-    """Wrap ``owner.name`` (on the instance) to add up its wall time between device syncs.
+class SyncTimer:
+    """Wrap ``owner.name`` (on the instance) to add up its wall time between device syncs (``seconds``).
 
     rsl-rl's update ends in host reads of its losses anyway, so the syncs add no wait the loop did not have."""
 

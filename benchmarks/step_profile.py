@@ -15,14 +15,13 @@ from __future__ import annotations
 import json
 import logging
 import time
-from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
 import tyro
 import warp as wp
 
-from benchmarks.measure import _random_actions, default_tag, resolve_device, shared_stream, synchronize
+from benchmarks.measure import SyncTimer, _random_actions, default_tag, resolve_device, shared_stream, synchronize
 
 PARTS = {
     "domain randomization (every interval_steps)": ("env", "_apply_pending_randomization"),
@@ -82,16 +81,14 @@ def profile_step(args: StepProfileArgs) -> dict:
             step_ms["graph" if use_graph else "no graph"] = 1e3 * (time.perf_counter() - start) / args.steps
         unsynchronized_ms = min(step_ms.values())
 
-        totals: dict[str, float] = defaultdict(float)
         owners = {"env": env, "sim": env.sim, "solver": env.sim.solver}
-        for label, (owner, name) in PARTS.items():
-            target = owners[owner]
-            setattr(target, name, _timed(getattr(target, name), label, totals, device))
-        step = _timed(env.step, "whole step (synchronized parts)", totals, device)
+        timers = {label: SyncTimer(owners[owner], name, device) for label, (owner, name) in PARTS.items()}
+        whole = SyncTimer(env, "step", device)
         for i in range(args.steps):
-            step(actions[i % len(actions)])
+            env.step(actions[i % len(actions)])
 
-    parts_ms = {label: 1e3 * seconds / args.steps for label, seconds in totals.items()}
+    parts_ms = {label: 1e3 * timer.seconds / args.steps for label, timer in timers.items() if timer.seconds > 0}
+    parts_ms["whole step (synchronized parts)"] = 1e3 * whole.seconds / args.steps
     top_level = [label for label in PARTS if not label.startswith(" ")]
     parts_ms["rest: actions, task kernels, episode log, AMP append (by difference)"] = parts_ms[
         "whole step (synchronized parts)"] - sum(parts_ms.get(label, 0.0) for label in top_level)
@@ -109,18 +106,6 @@ def profile_step(args: StepProfileArgs) -> dict:
     path.write_text(json.dumps(result, indent=2))
     result["path"] = str(path)
     return result
-
-
-def _timed(fn, label: str, totals: dict, device: str):
-    def run(*args, **kwargs):
-        synchronize(device)
-        start = time.perf_counter()
-        out = fn(*args, **kwargs)
-        synchronize(device)
-        totals[label] += time.perf_counter() - start
-        return out
-
-    return run
 
 
 def main(argv: list[str] | None = None) -> None:

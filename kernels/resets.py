@@ -79,7 +79,6 @@ def make_reset_params(
 def make_reference_motion(dataset, device) -> ReferenceMotion:
     """Warp arrays over a ``MotionDataset``'s tensors (zero-copy on the same device), or an empty stand-in for
     ``None`` (one zero frame, ``num_windows = 0``)."""
-    import torch  # only for the dtype of the window index copy; the kernels never touch torch
     motion = ReferenceMotion()
     if dataset is None:
         motion.root_pos = wp.zeros(1, dtype=wp.vec3, device=device)
@@ -93,15 +92,14 @@ def make_reference_motion(dataset, device) -> ReferenceMotion:
         motion.num_windows = 0
         return motion
     states = dataset.states
-    as_warp = lambda tensor, dtype: wp.from_torch(tensor.contiguous(), dtype=wp.float32 if dtype is float else dtype)  # noqa: E731
-    motion.root_pos = as_warp(states["root_pos"], wp.vec3)
-    motion.root_quat = as_warp(states["root_quat_xyzw"], wp.quat)
-    motion.root_lin_vel = as_warp(states["root_lin_vel_w"], wp.vec3)
-    motion.root_ang_vel = as_warp(states["root_ang_vel_w"], wp.vec3)
-    motion.joint_pos = as_warp(states["joint_pos"], float)
-    motion.joint_vel = as_warp(states["joint_vel"], float)
-    motion.window_end = as_warp(dataset.window_end.to(torch.int32), wp.int32)  # the dataset keeps int64 indices
-    motion.amp_windows = as_warp(dataset.amp_windows.view(-1, AMP_WINDOW_LENGTH, AMP_FRAME_SIZE), float)
+    motion.root_pos = wp.from_torch(states["root_pos"].contiguous(), dtype=wp.vec3)
+    motion.root_quat = wp.from_torch(states["root_quat_xyzw"].contiguous(), dtype=wp.quat)
+    motion.root_lin_vel = wp.from_torch(states["root_lin_vel_w"].contiguous(), dtype=wp.vec3)
+    motion.root_ang_vel = wp.from_torch(states["root_ang_vel_w"].contiguous(), dtype=wp.vec3)
+    motion.joint_pos = wp.from_torch(states["joint_pos"].contiguous())
+    motion.joint_vel = wp.from_torch(states["joint_vel"].contiguous())
+    motion.window_end = wp.from_torch(dataset.window_end.int())  # the dataset keeps int64 indices: an int32 copy
+    motion.amp_windows = wp.from_torch(dataset.amp_windows.view(-1, AMP_WINDOW_LENGTH, AMP_FRAME_SIZE).contiguous())
     motion.num_windows = int(dataset.num_windows)
     return motion
 

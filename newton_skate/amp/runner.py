@@ -64,10 +64,12 @@ class SkateRunner(OnPolicyRunner):
 
         def log_then_check(*args, **kwargs):
             log_iteration(*args, **kwargs)
-            stop = torch.tensor([float(time.monotonic() >= deadline)], device=self.device)
+            stop = time.monotonic() >= deadline
             if self.is_distributed:
-                torch.distributed.broadcast(stop, src=0)
-            if stop.item() > 0:
+                flag = torch.tensor([float(stop)], device=self.device)
+                torch.distributed.broadcast(flag, src=0)
+                stop = flag.item() > 0
+            if stop:
                 raise _TimeBudgetReached
 
         self.logger.log = log_then_check
