@@ -77,8 +77,19 @@ class SimConfig:
     decimation: int = 4
     """Physics steps per control step (50 Hz control)."""
     solver_iterations: int = 10
+    """MuJoCo solver iterations (upper bound: the solver stops earlier once ``tolerance`` is met)."""
     ls_iterations: int = 20
+    """Line-search iterations per solver iteration (upper bound)."""
     cone: str = "pyramidal"
+    """Friction cone, ``pyramidal`` or ``elliptic``."""
+    solver: str = "newton"
+    """MuJoCo constraint solver, ``newton`` or ``cg``."""
+    tolerance: float | None = None
+    """Solver convergence tolerance; ``None`` keeps MuJoCo's default (1e-8)."""
+    ls_tolerance: float | None = None
+    """Line-search tolerance; ``None`` keeps MuJoCo's default (0.01)."""
+    warm_start: bool = True
+    """Start each solve from the previous step's accelerations (MuJoCo's ``warmstart`` flag)."""
     nconmax: int | None = None
     """Contacts per world; ``None`` uses ``contact_capacity(wheel_model)``."""
     njmax: int | None = None
@@ -351,6 +362,7 @@ class SkateSimulator:
         self.wheel_model = WheelModel.parse(cfg.wheel_model)
         if cfg.decimation < 1:
             raise ValueError(f"decimation must be >= 1, got {cfg.decimation}")
+        _check_solver_options(cfg)
         self.model, self.layout = build_model(
             cfg.num_worlds,
             self.wheel_model,
@@ -371,10 +383,15 @@ class SkateSimulator:
             iterations=cfg.solver_iterations,
             ls_iterations=cfg.ls_iterations,
             cone=cfg.cone,
+            solver=cfg.solver,
+            tolerance=cfg.tolerance,
+            ls_tolerance=cfg.ls_tolerance,
             integrator="implicitfast",
             use_mujoco_contacts=not self.use_newton_contacts,
         )
         self._silence_convergence_warnings()
+        if not cfg.warm_start:
+            self._disable_warm_start()
         rigid_contact_max = self.solver.get_max_contact_count()
         self.collision_pipeline = newton.CollisionPipeline(
             self.model, rigid_contact_max=rigid_contact_max, soft_contact_max=0
@@ -406,6 +423,13 @@ class SkateSimulator:
         opt.warn_overflow = (
             int(opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS) & ~int(mjw.OverflowType.LS_ITERATIONS)
         )
+
+    def _disable_warm_start(self) -> None:
+        """Set MuJoCo's ``warmstart`` disable bit (read at launch time, so before any graph capture)."""
+        import mujoco_warp as mjw
+
+        opt = self.solver.mjw_model.opt
+        opt.disableflags = int(opt.disableflags) | int(mjw.DisableBit.WARMSTART)
 
     def _upload_layout(self) -> None:
         layout: RobotLayout = self.layout
@@ -699,6 +723,25 @@ def _or_into(target: wp.array, source: wp.array, device) -> None:
 
 
 _CAPACITY_MASK = [capacity_overflow_mask()]
+
+
+def _check_solver_options(cfg: SimConfig) -> None:
+    """Raise ``ValueError`` naming the first bad solver option of ``cfg``."""
+    if cfg.cone not in ("pyramidal", "elliptic"):
+        raise ValueError(f"SimConfig.cone must be 'pyramidal' or 'elliptic', got {cfg.cone!r}")
+    if cfg.solver not in ("newton", "cg"):
+        raise ValueError(f"SimConfig.solver must be 'newton' or 'cg', got {cfg.solver!r}")
+    if cfg.solver_iterations < 1 or cfg.ls_iterations < 1:
+        raise ValueError(f"SimConfig.solver_iterations and ls_iterations must be >= 1, got "
+                         f"{cfg.solver_iterations} and {cfg.ls_iterations}")
+    for name in ("tolerance", "ls_tolerance"):
+        value = getattr(cfg, name)
+        if value is not None and not value > 0.0:
+            raise ValueError(f"SimConfig.{name} must be > 0 or None, got {value}")
+    for name in ("nconmax", "njmax"):
+        value = getattr(cfg, name)
+        if value is not None and value < 1:
+            raise ValueError(f"SimConfig.{name} must be >= 1 or None, got {value}")
 
 
 def _check_shape(name: str, value, shape: tuple[int, ...]) -> None:
