@@ -20,15 +20,21 @@ import warp as wp
 @wp.kernel
 def finish_rewards_kernel(
     num_terms: int,
+    only_positive: int,
     # in/out
     terms: wp.array2d[float],
     reward: wp.array[float],
     episode_sums: wp.array2d[float],
+    reward_unclipped: wp.array[float],
 ):
     world = wp.tid()
     # a non-finite world (NaN actions, diverged physics) scores 0 so it never poisons the batch
     if not wp.isfinite(reward[world]):
         reward[world] = 0.0
+    reward_unclipped[world] = reward[world]
+    # legged_gym's only_positive_rewards: a surviving step never costs more than it earns (docs/rewards.md)
+    if only_positive != 0:
+        reward[world] = wp.max(reward[world], 0.0)
     for k in range(num_terms):
         value = terms[world, k]
         if not wp.isfinite(value):

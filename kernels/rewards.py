@@ -3,13 +3,14 @@
 Every term is defined in docs/rewards.md (heading ``## <key>``) and the functions below implement exactly
 that text. Each returns the raw, unweighted value of its key for one world. The kernel built by
 ``make_rewards_kernel(terms)`` writes, per world ``w`` and term ``k`` (rsl-rl / legged_gym convention of
-weights per second):
+weights per second, Isaac Lab's too):
 
     terms_out[w, k] = dt_control * weight[k] * scale[k] * term_k(w)        reward[w] = sum_k terms_out[w, k]
 
 ``weight`` (the gait config's reward table) and ``scale`` (curriculum factors, 1 when a term has none,
 kernels/curriculum.py) are device arrays ``[n_terms]``, so changing either needs no CUDA-graph recapture.
-``terms_out`` summed over an episode is directly ``Episode_Reward/<key>``. The total is not clipped.
+``terms_out`` summed over an episode is directly ``Episode_Reward/<key>``. The total is clipped at zero later,
+in ``kernels/episode.finish_rewards_kernel``, when the gait asks for it (``SkateTaskCfg.only_positive_rewards``).
 
 Inputs: ``RewardInputs`` bundles the env's ``RobotFrame``/``RobotConstants`` (kernels/frame.py), the velocity
 filter state (kernels/filters.py), the per-world reward state (kernels/reward_state.py, updated by
@@ -52,7 +53,6 @@ class RewardParams:
     pitch_target: float
     pitch_tolerance: float
     single_stance_max_time: float
-    air_time_target: float
     single_leg_ahead_max: float
     wheel_spin_speed: float
     moving_command_threshold: float
@@ -248,9 +248,6 @@ def dof_pos_limits(x: RewardInputs, world: int) -> float:
     return total
 
 
-# ---------------------------------------------------------------- Pump Glide only
-
-
 @wp.func
 def body_pitch_penalty(x: RewardInputs, world: int) -> float:
     """max(0, |theta - theta_0| - theta_tol)^2 [rad^2], docs/rewards.md#body_pitch_penalty."""
@@ -270,11 +267,11 @@ def single_stance_time_reward(x: RewardInputs, world: int) -> float:
 
 @wp.func
 def wheel_air_time_ratio(x: RewardInputs, world: int) -> float:
-    """gate * sum_f min(t_air,f^touchdown / T_air, 1), docs/rewards.md#wheel_air_time_ratio."""
-    total = float(0.0)
-    for foot in range(2):
-        total += wp.min(x.touchdown_air_time[world, foot] / x.params.air_time_target, 1.0)
-    return moving_gate(x, world) * total
+    """Fraction of the 8 wheels off the ground (a penalty: negative weight), docs/rewards.md#wheel_air_time_ratio."""
+    airborne = float(0.0)
+    for i in range(wp.static(NUM_WHEELS)):
+        airborne += wp.where(x.frame.wheel_contact[world, i] > 0.5, 0.0, 1.0)
+    return airborne / float(NUM_WHEELS)
 
 
 @wp.func
@@ -325,16 +322,16 @@ def track_ang_vel_z_l2(x: RewardInputs, world: int) -> float:
 COMMON_TERMS = (
     survival, track_lin_vel_x_exp, track_lin_vel_y_exp, track_lin_vel_z_l2, track_ang_vel_z_exp, ang_vel_xy_l2,
     energy, dof_vel_l2, dof_acc_l2, action_rate_l2, undesired_contacts, flat_orientation_l2, feet_too_near,
-    feet_too_far, dof_pos_limits,
 )
-PUMP_GLIDE_TERMS = (*COMMON_TERMS, body_pitch_penalty)
-"""Pump Glide reward table, paper order."""
+"""The first 13 keys of both halves of the paper's table, in its order."""
+PUMP_GLIDE_TERMS = (*COMMON_TERMS, feet_too_far, dof_pos_limits, body_pitch_penalty)
+"""Pump Glide reward table, paper order (16 keys)."""
 PUSH_GLIDE_TERMS = (
-    *COMMON_TERMS, single_stance_time_reward, wheel_air_time_ratio, support_leg_switch_reward,
-    penalize_single_leg_ahead, wheels_spinning_reward, wheel_drive_torque_penalty, track_lin_vel_y_l2,
-    track_ang_vel_z_l2,
+    *COMMON_TERMS, dof_pos_limits, single_stance_time_reward, wheel_air_time_ratio, support_leg_switch_reward,
+    penalize_single_leg_ahead, body_pitch_penalty, wheels_spinning_reward, wheel_drive_torque_penalty,
+    track_lin_vel_y_l2, track_ang_vel_z_l2,
 )
-"""Push Glide reward table, paper order."""
+"""Push Glide reward table, paper order (23 keys; no feet_too_far)."""
 GAIT_TERMS = {"pump": PUMP_GLIDE_TERMS, "push": PUSH_GLIDE_TERMS}
 
 

@@ -72,7 +72,6 @@ def test_train_and_eval_variants(gait):
     assert not evaluation.domain_randomization.enabled
     # same observation and action layout
     assert train.observations.history_length == evaluation.observations.history_length
-    assert train.actions.joint_names == evaluation.actions.joint_names == t1.CONTROLLED_JOINTS
     assert train.actions.action_scale == evaluation.actions.action_scale
     assert len(train.actions.action_scale) == len(t1.CONTROLLED_JOINTS)
     assert dataclasses.asdict(train.rewards) == dataclasses.asdict(evaluation.rewards)

@@ -44,6 +44,8 @@ class EnvBuffers:
         """The window that closed each world's transition this step (pre-reset for worlds that reset)."""
         self.terms_out = zeros(w, num_terms)
         self.reward = zeros(w)
+        self.reward_unclipped = zeros(w)
+        """Task reward before the only-positive clip (for logs: what the penalties really cost)."""
         self.episode_sums = zeros(w, num_terms)
         self.terminated = zeros(w, dtype=wp.int32)
         self.time_out = zeros(w, dtype=wp.int32)
@@ -64,6 +66,7 @@ class EnvBuffers:
         self.amp_obs_t = wp.to_torch(self.amp_window).view(w, -1)
         self.terminal_amp_obs_t = wp.to_torch(self.terminal_amp_window).view(w, -1)
         self.reward_t = wp.to_torch(self.reward)
+        self.reward_unclipped_t = wp.to_torch(self.reward_unclipped)
         self.terms_out_t = wp.to_torch(self.terms_out)
         self.episode_sums_t = wp.to_torch(self.episode_sums)
         self.done_t = wp.to_torch(self.done)

@@ -305,6 +305,7 @@ class SkateEnv(VecEnv):
         # rsl-rl's logger keeps every step's dict: hand it views of a fresh copy
         extras = {"log": dict(zip(self._log_names, self._log_values_t.clone().unbind(0), strict=True))}
         extras["time_outs"] = b.time_out_t
+        extras["task_reward_unclipped"] = b.reward_unclipped_t
         extras["terminal_amp_obs"] = b.terminal_amp_obs_t
         extras["terminal_amp_env_ids"] = b.all_env_ids_t
         return self.get_observations(), b.reward_t, b.done_t, extras
@@ -383,8 +384,8 @@ class SkateEnv(VecEnv):
         wp.launch(
             episode.finish_rewards_kernel,
             dim=self.num_envs,
-            inputs=[len(self.term_keys)],
-            outputs=[b.terms_out, b.reward, b.episode_sums],
+            inputs=[len(self.term_keys), int(self.cfg.only_positive_rewards)],
+            outputs=[b.terms_out, b.reward, b.episode_sums, b.reward_unclipped],
             device=dev,
         )
 

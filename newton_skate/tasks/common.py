@@ -35,8 +35,6 @@ class RewardParamsCfg:
     """Dead band around pitch_target [rad]."""
     single_stance_max_time: float = 0.5
     """Cap of the single-stance timer in single_stance_time_reward [s]."""
-    air_time_target: float = 0.4
-    """Air time that earns the full wheel_air_time_ratio at touchdown [s]."""
     single_leg_ahead_max: float = 0.25
     """Fore-aft skate offset tolerated by penalize_single_leg_ahead [m]."""
     wheel_spin_speed: float = 0.5
@@ -72,12 +70,14 @@ def _default_action_scale() -> tuple[float, ...]:
 
 @dataclass(kw_only=True)
 class ActionCfg:
-    """Joint position targets: target_j = default_j + action_scale_j * action_j."""
+    """Joint position targets: target_j = default_j + action_scale_j * action_j.
 
-    joint_names: tuple[str, ...] = t1.CONTROLLED_JOINTS
-    """Controlled joints, in action order (T1 order without the head)."""
+    The actuated joints and their order are not configurable: they are the robot's ``t1.CONTROLLED_JOINTS`` (T1
+    order without the head), which also fix the policy observation, the AMP frame and the motion datasets.
+    """
+
     action_scale: tuple[float, ...] = field(default_factory=_default_action_scale)
-    """Per-joint action range [rad per unit action], ``joint_names`` order."""
+    """Per-joint action range [rad per unit action], ``t1.CONTROLLED_JOINTS`` order."""
     clip: float = 10.0
     """Actions are clipped to [-clip, clip] before scaling."""
 
@@ -157,7 +157,9 @@ class TerminationCfg:
 class AmpCfg:
     """AMP constants of the gait (the paper's values): r = amp_reward_weight r_amp + task_reward_weight r_task.
 
-    The formulas live in ``newton_skate/amp/discriminator.py``; names match ``newton_skate.amp.runner_cfg``.
+    The one place they are set: training copies them into the learner config (``AMPCfg.from_task`` in
+    ``newton_skate/amp/runner_cfg.py``), so a value changed here changes the discriminator and the reward mix.
+    The formulas live in ``newton_skate/amp/discriminator.py`` and ``amp_ppo.py``.
     """
 
     amp_reward_weight: float = 0.4
@@ -191,6 +193,10 @@ class SkateTaskCfg:
     domain_randomization: DomainRandomizationCfg = field(default_factory=DomainRandomizationCfg)
     terminations: TerminationCfg = field(default_factory=TerminationCfg)
     amp: AmpCfg = field(default_factory=AmpCfg)
+    only_positive_rewards: bool = True
+    """Clip the task reward of each step at zero (legged_gym's ``only_positive_rewards``): with the paper's weights
+    the penalties under exploration noise outweigh survival and tracking, and a policy whose living steps cost
+    would learn to end episodes early (docs/rewards.md, "A surviving step always pays")."""
 
 
 def make_evaluation(cfg: SkateTaskCfg) -> None:

@@ -1,7 +1,8 @@
 """Pump Glide: both skates stay on the ground; the robot propels itself by sculling its feet in and out.
 
-Reward table: the paper's keys in its order (docs/rewards.md); the weights are our choice (the paper's table
-is not available), per second of simulated time (the kernel multiplies by dt_control = 0.02 s).
+Reward table: the paper's Table "Task reward weights for Pump Glide and Push Glide" (left half), keys in its
+order and weights exactly (docs/rewards.md keeps a copy checked against the paper's text). Weights are per second
+of simulated time (Isaac Lab convention: the kernel multiplies by dt_control = 0.02 s).
 """
 
 from __future__ import annotations
@@ -16,21 +17,21 @@ class PumpGlideRewardWeights:
     """Weights of the Pump Glide reward table. Field names are the paper's keys, in its order."""
 
     survival: float = 0.5
-    track_lin_vel_x_exp: float = 1.5
-    track_lin_vel_y_exp: float = 1.0
-    track_lin_vel_z_l2: float = -1.0
-    track_ang_vel_z_exp: float = 1.0
-    ang_vel_xy_l2: float = -0.05
-    energy: float = -1.0e-3
-    dof_vel_l2: float = -1.0e-4
-    dof_acc_l2: float = -2.5e-7
+    track_lin_vel_x_exp: float = 12.0
+    track_lin_vel_y_exp: float = 5.0
+    track_lin_vel_z_l2: float = -0.5
+    track_ang_vel_z_exp: float = 12.0
+    ang_vel_xy_l2: float = -1.0
+    energy: float = -2.0e-6
+    dof_vel_l2: float = -1.0e-3
+    dof_acc_l2: float = -1.0e-6
     action_rate_l2: float = -0.01
-    undesired_contacts: float = -1.0
-    flat_orientation_l2: float = -1.0
-    feet_too_near: float = -5.0
-    feet_too_far: float = -5.0
-    dof_pos_limits: float = -2.0
-    body_pitch_penalty: float = -2.0
+    undesired_contacts: float = -0.05
+    flat_orientation_l2: float = -0.7
+    feet_too_near: float = -1.0
+    feet_too_far: float = -1.0
+    dof_pos_limits: float = -0.3
+    body_pitch_penalty: float = -0.7
 
 
 @dataclass(kw_only=True)
@@ -45,7 +46,9 @@ def pump_glide_cfg(*, evaluation: bool = False) -> PumpGlideCfg:
     """Build a fresh Pump Glide config; ``evaluation`` gives the noise-free, nominal-physics variant."""
     cfg = PumpGlideCfg(
         episode_length=12.0,
-        reward_params=RewardParamsCfg(sigma_lin_vel=0.3, sigma_ang_vel=0.3, feet_max_distance=0.45),
+        reward_params=RewardParamsCfg(
+            sigma_lin_vel=0.3, sigma_ang_vel=0.3, feet_max_distance=0.45, pitch_target=0.1, pitch_tolerance=0.1
+        ),
         commands=CommandCfg(),  # hold 0-2 s, v_x ~ U[0.2, 0.7] m/s, stop 9-12 s
         amp=AmpCfg(amp_reward_weight=0.40, task_reward_weight=0.60, motion_file="data/motions/pump_glide.npz"),
     )

@@ -1,7 +1,8 @@
 """Push Glide: alternate single stances, pushing off with one skate while gliding on the other.
 
-Reward table: the paper's keys in its order (docs/rewards.md); the weights are our choice (the paper's table
-is not available), per second of simulated time. The curricula are the paper's.
+Reward table: the paper's Table "Task reward weights for Pump Glide and Push Glide" (right half), keys in its
+order and weights exactly (docs/rewards.md keeps a copy checked against the paper's text); weights per second of
+simulated time. The curricula are the paper's.
 """
 
 from __future__ import annotations
@@ -18,28 +19,28 @@ class PushGlideRewardWeights:
     """Weights of the Push Glide reward table. Field names are the paper's keys, in its order."""
 
     survival: float = 0.5
-    track_lin_vel_x_exp: float = 1.5
-    track_lin_vel_y_exp: float = 0.5
-    track_lin_vel_z_l2: float = -1.0
-    track_ang_vel_z_exp: float = 1.0
-    ang_vel_xy_l2: float = -0.05
-    energy: float = -1.0e-3
+    track_lin_vel_x_exp: float = 12.0
+    track_lin_vel_y_exp: float = 3.0
+    track_lin_vel_z_l2: float = -0.5
+    track_ang_vel_z_exp: float = 2.0
+    ang_vel_xy_l2: float = -3.0
+    energy: float = -2.0e-5
     dof_vel_l2: float = -1.0e-4
-    dof_acc_l2: float = -2.5e-7
-    action_rate_l2: float = -0.01
-    undesired_contacts: float = -1.0
-    flat_orientation_l2: float = -1.0
-    feet_too_near: float = -5.0
-    feet_too_far: float = -5.0
-    dof_pos_limits: float = -2.0
-    single_stance_time_reward: float = 1.0
-    wheel_air_time_ratio: float = 5.0
-    support_leg_switch_reward: float = 10.0
-    penalize_single_leg_ahead: float = -2.0
-    wheels_spinning_reward: float = 0.5
-    wheel_drive_torque_penalty: float = -20.0
-    track_lin_vel_y_l2: float = -1.0
-    track_ang_vel_z_l2: float = -1.0
+    dof_acc_l2: float = -2.0e-7
+    action_rate_l2: float = -0.004
+    undesired_contacts: float = -0.05
+    flat_orientation_l2: float = -0.5
+    feet_too_near: float = -0.02
+    dof_pos_limits: float = -0.6
+    single_stance_time_reward: float = 0.05
+    wheel_air_time_ratio: float = -1.0
+    support_leg_switch_reward: float = 1.2
+    penalize_single_leg_ahead: float = -0.03
+    body_pitch_penalty: float = -0.35
+    wheels_spinning_reward: float = 1.0
+    wheel_drive_torque_penalty: float = -2.0e-4
+    track_lin_vel_y_l2: float = -0.5
+    track_ang_vel_z_l2: float = -0.6
 
 
 def push_glide_curricula() -> tuple[CurriculumEntry, ...]:
@@ -63,7 +64,10 @@ def push_glide_cfg(*, evaluation: bool = False) -> PushGlideCfg:
     """Build a fresh Push Glide config; ``evaluation`` gives the noise-free, nominal-physics variant."""
     cfg = PushGlideCfg(
         episode_length=20.0,
-        reward_params=RewardParamsCfg(sigma_lin_vel=0.5, sigma_ang_vel=0.25, feet_max_distance=0.5),
+        # forward-leaning posture: pitch 0.2-0.5 rad is free (docs/rewards.md#body_pitch_penalty)
+        reward_params=RewardParamsCfg(
+            sigma_lin_vel=0.5, sigma_ang_vel=0.25, pitch_target=0.35, pitch_tolerance=0.15
+        ),
         commands=CommandCfg(mode=CommandMode.PUSH_RESAMPLE, period=12.0, start_hold=0.0, stop_hold=0.0,
                             lin_vel_x=(0.0, 2.0), lin_vel_y=(0.0, 0.0), ang_vel_z=(-0.2, 0.2)),
         curricula=push_glide_curricula(),

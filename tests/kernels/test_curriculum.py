@@ -56,9 +56,9 @@ def test_device_counter_drives_the_scale(device):
 
 
 def test_unknown_key_and_empty_range_are_rejected():
-    with pytest.raises(ValueError, match="body_pitch_penalty"):
+    with pytest.raises(ValueError, match="feet_too_far"):
         curriculum.CurriculumSchedule.build(
-            [curriculum.CurriculumEntry(key="body_pitch_penalty", start_step=0, end_step=1, start_scale=1,
+            [curriculum.CurriculumEntry(key="feet_too_far", start_step=0, end_step=1, start_scale=1,
                                         end_scale=2)], PUSH_KEYS)
     with pytest.raises(ValueError, match="end_step"):
         curriculum.CurriculumSchedule.build(

@@ -7,6 +7,17 @@ import warp as wp
 from newton_skate.kernels import episode
 
 
+def _finish(device, values, reward, sums, only_positive):
+    worlds, terms = values.shape
+    terms_wp = wp.array(values, dtype=float, device=device)
+    reward_wp = wp.array(reward, dtype=float, device=device)
+    sums_wp = wp.array(sums, dtype=float, device=device)
+    unclipped_wp = wp.zeros(worlds, dtype=float, device=device)
+    wp.launch(episode.finish_rewards_kernel, dim=worlds, inputs=[terms, int(only_positive)],
+              outputs=[terms_wp, reward_wp, sums_wp, unclipped_wp], device=device)
+    return terms_wp.numpy(), reward_wp.numpy(), sums_wp.numpy(), unclipped_wp.numpy()
+
+
 def test_finish_rewards_zeroes_nonfinite_and_accumulates(device, rng):
     worlds, terms = 6, 4
     values = rng.normal(size=(worlds, terms)).astype(np.float32)
@@ -15,15 +26,24 @@ def test_finish_rewards_zeroes_nonfinite_and_accumulates(device, rng):
     reward = values.sum(axis=1)
     reward[3] = -np.inf
     sums = rng.normal(size=(worlds, terms)).astype(np.float32)
-    terms_wp = wp.array(values, dtype=float, device=device)
-    reward_wp = wp.array(reward, dtype=float, device=device)
-    sums_wp = wp.array(sums, dtype=float, device=device)
-    wp.launch(episode.finish_rewards_kernel, dim=worlds, inputs=[terms], outputs=[terms_wp, reward_wp, sums_wp],
-              device=device)
+    got_terms, got_reward, got_sums, got_unclipped = _finish(device, values, reward, sums, only_positive=False)
     clean = np.nan_to_num(values, nan=0.0, posinf=0.0, neginf=0.0)
-    np.testing.assert_array_equal(terms_wp.numpy(), clean)
-    np.testing.assert_array_equal(reward_wp.numpy(), np.nan_to_num(reward, nan=0.0, posinf=0.0, neginf=0.0))
-    np.testing.assert_allclose(sums_wp.numpy(), sums + clean, rtol=1e-6)
+    np.testing.assert_array_equal(got_terms, clean)
+    np.testing.assert_array_equal(got_reward, np.nan_to_num(reward, nan=0.0, posinf=0.0, neginf=0.0))
+    np.testing.assert_array_equal(got_unclipped, got_reward)
+    np.testing.assert_allclose(got_sums, sums + clean, rtol=1e-6)
+
+
+def test_only_positive_clips_the_total_but_not_the_terms(device, rng):
+    values = rng.normal(size=(16, 5)).astype(np.float32)
+    reward = values.sum(axis=1)
+    assert (reward < 0).any() and (reward > 0).any()
+    sums = np.zeros_like(values)
+    got_terms, got_reward, got_sums, got_unclipped = _finish(device, values, reward, sums, only_positive=True)
+    np.testing.assert_array_equal(got_reward, np.maximum(reward, 0.0))
+    np.testing.assert_array_equal(got_unclipped, reward)
+    np.testing.assert_array_equal(got_terms, values)  # per-term logs keep what each penalty really cost
+    np.testing.assert_allclose(got_sums, values, rtol=1e-6)
 
 
 def _log(device, done, sums, seconds, reason, scales, curriculum_terms, previous, num_reasons):

@@ -96,7 +96,7 @@ def reference_terms(a: dict, c: dict, p: dict, v_f: np.ndarray, w_f: np.ndarray,
         "dof_pos_limits": (np.maximum(0.0, mid - half - qpos) + np.maximum(0.0, qpos - mid - half)).sum(axis=1),
         "body_pitch_penalty": np.maximum(0.0, np.abs(pitch - p["pitch_target"]) - p["pitch_tolerance"]) ** 2,
         "single_stance_time_reward": gate * np.minimum(s.single, p["single_stance_max_time"]),
-        "wheel_air_time_ratio": gate * np.minimum(s.touchdown / p["air_time_target"], 1.0).sum(axis=1),
+        "wheel_air_time_ratio": (a["wheel_contact"] <= 0.5).mean(axis=1),
         "support_leg_switch_reward": gate * s.switched,
         "penalize_single_leg_ahead": np.maximum(0.0, np.abs(d[:, 0]) - p["single_leg_ahead_max"]),
         "wheels_spinning_reward": ((a["wheel_contact"] > 0.5) * np.minimum(rim / p["wheel_spin_speed"], 1.0)).mean(1),
@@ -190,9 +190,12 @@ def test_every_term_and_weighted_sum(device, rng, gait):
 
 def test_term_tables():
     shared = rewards.term_keys(rewards.COMMON_TERMS)
-    assert rewards.term_keys(rewards.PUMP_GLIDE_TERMS) == (*shared, "body_pitch_penalty")
+    assert rewards.term_keys(rewards.PUMP_GLIDE_TERMS) == (
+        *shared, "feet_too_far", "dof_pos_limits", "body_pitch_penalty"
+    )
     push = rewards.term_keys(rewards.PUSH_GLIDE_TERMS)
-    assert push[: len(shared)] == shared and "body_pitch_penalty" not in push and len(push) == 23
+    assert push[: len(shared)] == shared and "feet_too_far" not in push and len(push) == 23
+    assert "body_pitch_penalty" in push
 
 
 def test_weight_array_rejects_mismatched_fields(device):
