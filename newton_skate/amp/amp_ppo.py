@@ -4,11 +4,24 @@ Each environment step is scored by the discriminator and the learner optimizes
 
     r_t = w_amp r_amp(z_t) + w_task r_task,t
 
-where z_t is the AMP window that ends at the state reached by the step. For a world that reset during the step the
-env's returned window already belongs to the next episode, so the terminal window from
+where z_t is the AMP window that ends at the state reached by the step and r_task,t is the env's reward as returned
+(already clipped at zero by the env when its ``only_positive_rewards`` is on). For a world that reset during the
+step the env's returned window already belongs to the next episode, so the terminal window from
 ``extras["terminal_amp_obs"]`` is scored instead. Policy windows go into a replay buffer; each ``update()`` first
 updates the AMP normalizer, then trains D on replay vs. reference batches with its own optimizer (PPO's adaptive
 schedule rewrites every param group of PPO's optimizer, which would drag D's learning rate along), then runs PPO.
+
+A diverged world never poisons the discriminator: a scored window (terminal or live) with any non-finite value is
+replaced by zeros before D sees it, gets r_amp = 0, and is left out of the replay buffer and hence of the normalizer
+and of D's training. Masks only: nothing in ``process_env_step`` reads device memory on the host. The number of
+dropped windows is logged per iteration.
+
+Logging (rsl-rl 5.5.1): ``update()`` returns only losses (PPO's, ``discriminator`` = L_D and
+``discriminator_grad_penalty``), which rsl-rl prints as ``Mean <key> loss`` and writes as ``Loss/<key>``. The AMP and
+reward statistics of the iteration (:data:`ITERATION_STATISTICS`) are not losses; ``update()`` writes them into the
+``extras["log"]`` dict of the rollout's last step. rsl-rl's ``Logger`` keeps that dict by reference until it logs the
+iteration, and writes every ``"/"`` key of it under its own name to TensorBoard and into the console block, so they
+appear as e.g. ``AMP/D_gap`` in both. They are also kept in :attr:`AMPPPO.iteration_statistics`.
 
 Construction goes through rsl-rl's unchanged ``PPO.construct_algorithm`` (``algorithm.class_name =
 "newton_skate.amp.amp_ppo:AMPPPO"``, ``algorithm.amp_cfg`` forwarded to ``__init__``). The reference motion is data,
@@ -30,6 +43,25 @@ from tensordict import TensorDict
 from newton_skate.amp.discriminator import Discriminator
 from newton_skate.amp.replay_buffer import AMPReplayBuffer
 from newton_skate.amp.runner_cfg import AMPCfg
+
+ITERATION_STATISTICS = {
+    "AMP/style_reward_per_step": "mean r_amp per env step (unweighted; 0 for dropped windows)",
+    "AMP/D_ref": "mean raw D on reference windows, over the iteration's D mini-batches",
+    "AMP/D_policy": "mean raw D on replayed policy windows, over the same mini-batches",
+    "AMP/D_gap": "D_ref - D_policy",
+    "AMP/nonfinite_windows": "scored AMP windows dropped this iteration for a non-finite value",
+    "Reward/task_per_step": "mean r_task per env step, as the env returns it (what training mixes in)",
+    "Reward/task_unclipped_per_step": "mean task reward before the env's clip at zero (only if the env exposes it)",
+    "Reward/task_weighted_per_step": "w_task * Reward/task_per_step",
+    "Reward/style_weighted_per_step": "w_amp * AMP/style_reward_per_step",
+    "Reward/total_per_step": "w_task r_task + w_amp r_amp per env step (before PPO's time-out bootstrap)",
+    "Reward/task_share": "Reward/task_weighted_per_step / Reward/total_per_step (0 when the total is 0)",
+    "Reward/style_share": "Reward/style_weighted_per_step / Reward/total_per_step (0 when the total is 0)",
+}
+"""Per-iteration statistics logged under their own names (not as losses): key -> meaning."""
+
+UNCLIPPED_TASK_REWARD_KEY = "task_reward_unclipped"
+"""``extras`` key of the env's per-world task reward before its clip at zero (SkateEnv), ``[num_envs]``."""
 
 
 @runtime_checkable
@@ -66,14 +98,13 @@ class AMPPPO(PPO):
                 f" provides {list(storage.observations.keys())}."
             )
         amp_dim = storage.observations[group].shape[-1]
-        disc = self.amp_cfg.discriminator
         self.discriminator = Discriminator(
             amp_dim,
-            disc.hidden_dims,
-            disc.activation,
-            eta=disc.eta,
-            lambda_gp=disc.lambda_gp,
-            reward_scale=disc.reward_scale,
+            self.amp_cfg.discriminator.hidden_dims,
+            self.amp_cfg.discriminator.activation,
+            eta=self.amp_cfg.eta,
+            lambda_gp=self.amp_cfg.lambda_gp,
+            c_amp=self.amp_cfg.c_amp,
         ).to(self.device)
         # Separate optimizer: PPO's adaptive schedule overwrites the lr of every group in self.optimizer
         self.discriminator_optimizer = resolve_optimizer(self.amp_cfg.optimizer)(
@@ -81,11 +112,16 @@ class AMPPPO(PPO):
         )
         self.amp_replay_buffer = AMPReplayBuffer(self.amp_cfg.replay_buffer_size, amp_dim, device=self.device)
         self.motion_reference: AMPReference | None = None
-        # Rollout reward sums for logging, allocated here so that in-place accumulation under inference mode is legal
-        self._amp_reward_sum = torch.zeros((), device=self.device)
-        self._task_reward_sum = torch.zeros((), device=self.device)
+        self.iteration_statistics: dict[str, float] = {}
+        """The last ``update()``'s :data:`ITERATION_STATISTICS` values."""
+        # Rollout sums on the device (one host read per update), allocated here so that in-place accumulation
+        # under inference mode is legal: r_amp, r_task, unclipped r_task, dropped windows, kept windows
+        self._rollout_sums = torch.zeros(5, dtype=torch.float64, device=self.device)
         self._reward_count = 0
-        self._rollout_windows = 0
+        self._rollout_steps = 0
+        self._has_unclipped_task_reward = False
+        self._step_log: dict | None = None
+        """The last step's ``extras`` log dict, held by rsl-rl's logger until it logs the iteration."""
 
     def set_motion_reference(self, reference: AMPReference) -> None:
         """Attach the reference motion source used for D's "real" batches and the normalizer.
@@ -107,14 +143,23 @@ class AMPPPO(PPO):
     def process_env_step(
         self, obs: TensorDict, rewards: torch.Tensor, dones: torch.Tensor, extras: dict[str, torch.Tensor]
     ) -> None:
-        """Score the AMP transition, mix it into the reward and record the step."""
+        """Score the AMP transition, mix it into the reward and record the step (no host sync)."""
         windows = self.scored_amp_windows(obs, extras)
-        r_amp = self.discriminator.reward(windows)
-        self.amp_replay_buffer.insert(windows)
-        self._amp_reward_sum += r_amp.sum()
-        self._task_reward_sum += rewards.sum()
+        # A window with any NaN/inf (a diverged world) is never scored, stored or normalized
+        finite = torch.isfinite(windows).all(dim=-1)
+        windows = torch.where(finite.unsqueeze(-1), windows, torch.zeros_like(windows))
+        r_amp = torch.where(finite, self.discriminator.reward(windows), torch.zeros_like(rewards))
+        self.amp_replay_buffer.insert(windows, keep=finite)
+        unclipped = extras.get(UNCLIPPED_TASK_REWARD_KEY)
+        self._has_unclipped_task_reward = unclipped is not None
+        unclipped_sum = unclipped.to(self.device).sum() if unclipped is not None else rewards.new_zeros(())
+        kept = finite.sum()
+        parts = (r_amp.sum(), rewards.sum(), unclipped_sum, finite.numel() - kept, kept)
+        self._rollout_sums += torch.stack([part.to(self._rollout_sums.dtype) for part in parts])
         self._reward_count += rewards.numel()
-        self._rollout_windows += windows.shape[0]
+        self._rollout_steps += 1
+        # rsl-rl's logger stores this dict (by reference) for the iteration's log; update() adds its statistics
+        self._step_log = extras["episode"] if "episode" in extras else extras.setdefault("log", {})
         # r_t = w_amp * r_amp + w_task * r_task
         total = self.amp_cfg.amp_reward_weight * r_amp + self.amp_cfg.task_reward_weight * rewards
         super().process_env_step(obs, total, dones, extras)
@@ -132,35 +177,73 @@ class AMPPPO(PPO):
         return windows
 
     def update(self) -> dict[str, float]:
-        """Update the AMP normalizer and the discriminator, then run PPO; return all logged means.
+        """Update the AMP normalizer and the discriminator, then run PPO; return the losses.
 
-        Besides PPO's keys the dict holds ``amp_disc`` (L_D), ``amp_d_ref`` and ``amp_d_pi`` (mean raw D on reference
-        and policy windows), ``amp_grad_penalty`` (before lambda_gp), and the rollout means of the unweighted
-        ``amp_reward`` and ``task_reward``; rsl-rl logs each as ``Loss/<key>``.
+        Besides PPO's keys the dict holds ``discriminator`` (L_D) and ``discriminator_grad_penalty`` (its gradient
+        penalty before lambda_gp), means over D's mini-batches. The iteration's AMP and reward statistics
+        (:data:`ITERATION_STATISTICS`) go to :attr:`iteration_statistics` and to the last step's log dict.
         """
         if self.motion_reference is None:
             raise RuntimeError(
                 "AMPPPO has no motion reference: call runner.alg.set_motion_reference(dataset) before learn()."
             )
-        if self._rollout_windows == 0:
+        if self._rollout_steps == 0:
             raise RuntimeError("AMPPPO.update() needs a rollout: no environment step was processed since the last one.")
-        # Normalizer: this rollout's policy windows and as many reference windows, raw
-        policy_windows = self.amp_replay_buffer.latest(self._rollout_windows)
+        sums = self._rollout_sums.clone()
+        num_kept = int(sums[4])  # the one host read of the rollout's device counters
+        if len(self.amp_replay_buffer) == 0:
+            raise RuntimeError(
+                f"Every AMP window since training started was non-finite ({int(sums[3])} dropped in this rollout):"
+                " the env diverges from its first steps; check the simulation before training."
+            )
+        # Normalizer: this rollout's kept policy windows and as many reference windows, raw
+        policy_windows = self.amp_replay_buffer.latest(num_kept)
+        reference_windows = (
+            self._sample_reference(policy_windows.shape[0]) if num_kept > 0 else torch.zeros_like(policy_windows)
+        )
         self.discriminator.update_normalization(policy_windows)
-        self.discriminator.update_normalization(self._sample_reference(policy_windows.shape[0]))
-        disc_stats = self._update_discriminator()
+        self.discriminator.update_normalization(reference_windows)
+        disc_terms = self._update_discriminator().tolist()
         loss_dict = super().update()
-        loss_dict.update(disc_stats)
-        loss_dict["amp_reward"] = (self._amp_reward_sum / max(self._reward_count, 1)).item()
-        loss_dict["task_reward"] = (self._task_reward_sum / max(self._reward_count, 1)).item()
-        self._amp_reward_sum.zero_()
-        self._task_reward_sum.zero_()
+        self.iteration_statistics = self._iteration_statistics(sums.tolist(), disc_terms)
+        loss_dict["discriminator"], loss_dict["discriminator_grad_penalty"] = disc_terms[0], disc_terms[3]
+        if self._step_log is not None:
+            self._step_log.update(self.iteration_statistics)
+        self._rollout_sums.zero_()
         self._reward_count = 0
-        self._rollout_windows = 0
+        self._rollout_steps = 0
+        self._step_log = None
         return loss_dict
 
-    def _update_discriminator(self) -> dict[str, float]:
-        """Train D on replay (policy) vs. reference batches; return mean loss terms."""
+    def _iteration_statistics(self, sums: list[float], disc_terms: list[float]) -> dict[str, float]:
+        """Turn the rollout sums and D's means (L_D, D_ref, D_pi, GP) into :data:`ITERATION_STATISTICS`."""
+        amp_sum, task_sum, unclipped_sum, dropped, _ = sums
+        _, d_ref, d_pi, _ = disc_terms
+        style = amp_sum / self._reward_count
+        task = task_sum / self._reward_count
+        task_weighted = self.amp_cfg.task_reward_weight * task
+        style_weighted = self.amp_cfg.amp_reward_weight * style
+        total = task_weighted + style_weighted
+        stats = {
+            "AMP/style_reward_per_step": style,
+            "AMP/D_ref": d_ref,
+            "AMP/D_policy": d_pi,
+            "AMP/D_gap": d_ref - d_pi,
+            "AMP/nonfinite_windows": dropped,
+            "Reward/task_per_step": task,
+            "Reward/task_unclipped_per_step": unclipped_sum / self._reward_count,
+            "Reward/task_weighted_per_step": task_weighted,
+            "Reward/style_weighted_per_step": style_weighted,
+            "Reward/total_per_step": total,
+            "Reward/task_share": task_weighted / total if total != 0.0 else 0.0,
+            "Reward/style_share": style_weighted / total if total != 0.0 else 0.0,
+        }
+        if not self._has_unclipped_task_reward:
+            del stats["Reward/task_unclipped_per_step"]
+        return stats
+
+    def _update_discriminator(self) -> torch.Tensor:
+        """Train D on replay (policy) vs. reference batches; return the means of (L_D, D_ref, D_pi, GP) ``[4]``."""
         num_epochs = self.amp_cfg.num_learning_epochs or self.num_learning_epochs
         num_mini_batches = self.amp_cfg.num_mini_batches or self.num_mini_batches
         batch_size = self.storage.num_envs * self.storage.num_transitions_per_env // num_mini_batches
@@ -181,8 +264,7 @@ class AMPPPO(PPO):
                 )
             self.discriminator_optimizer.step()
             totals += torch.stack([terms.loss.detach(), terms.d_ref, terms.d_pi, terms.grad_penalty])
-        loss, d_ref, d_pi, grad_penalty = (totals / (num_epochs * num_mini_batches)).tolist()
-        return {"amp_disc": loss, "amp_d_ref": d_ref, "amp_d_pi": d_pi, "amp_grad_penalty": grad_penalty}
+        return totals / (num_epochs * num_mini_batches)
 
     def _sample_reference(self, n: int) -> torch.Tensor:
         """Draw ``n`` reference windows on this device as normal (autograd-capable) tensors."""

@@ -6,13 +6,17 @@ The paper trains D with a tanh-bounded, Wasserstein-style objective plus a two-s
     zhat = eps z_ref + (1 - eps) z_pi,   eps ~ U(0, 1) per sample
     r_amp = c_amp (1 + tanh(eta D(z_t)))
 
-with eta = 0.4, lambda_gp = 10 and c_amp = 2.0, so r_amp lies in (0, 2 c_amp).
+with the paper's eta = 0.4, lambda_gp = 10 and c_amp = 2.0, so r_amp lies in (0, 2 c_amp). The values come from the
+gait config's ``amp`` block (``newton_skate.tasks.common.AmpCfg``), the one place they are set; nothing here has a
+default for them.
 
 z is the flattened 5-frame AMP window ([batch, 300] for the T1). The paper does not say how z is scaled; we
 normalize it with rsl-rl's ``EmpiricalNormalization``, which lives inside the discriminator so that the reference
 batch, the policy batch, the interpolates zhat and the reward scoring all see exactly the same transform. Because the
 transform is affine, interpolating normalized windows equals normalizing the interpolated raw window, and the gradient
-penalty is taken with respect to D's (normalized) input, as in the usual AMP implementations.
+penalty is taken with respect to D's (normalized) input, as in the usual AMP implementations. The normalizer is
+updated from sums (not batch means), so a batch that is empty on one process of a multi-GPU run adds nothing instead
+of a NaN.
 """
 
 from __future__ import annotations
@@ -84,10 +88,10 @@ def discriminator_loss(
     )
 
 
-def amp_reward(d: torch.Tensor, *, eta: float, reward_scale: float) -> torch.Tensor:
+def amp_reward(d: torch.Tensor, *, eta: float, c_amp: float) -> torch.Tensor:
     """Map raw discriminator scores to the style reward r_amp = c_amp (1 + tanh(eta D)), same shape as ``d``."""
     # r_amp = c_amp * (1 + tanh(eta * D(z_t)))
-    return reward_scale * (1.0 + torch.tanh(eta * d))
+    return c_amp * (1.0 + torch.tanh(eta * d))
 
 
 class Discriminator(nn.Module):
@@ -99,9 +103,9 @@ class Discriminator(nn.Module):
         hidden_dims: tuple[int, ...] | list[int] = (1024, 512),
         activation: str = "elu",
         *,
-        eta: float = 0.4,
-        lambda_gp: float = 10.0,
-        reward_scale: float = 2.0,
+        eta: float,
+        lambda_gp: float,
+        c_amp: float,
     ) -> None:
         """Build the normalizer and the MLP.
 
@@ -111,13 +115,13 @@ class Discriminator(nn.Module):
             activation: Activation name understood by rsl-rl (``"elu"``, ``"relu"``, ...).
             eta: Scale inside the tanh of loss and reward.
             lambda_gp: Gradient-penalty weight.
-            reward_scale: c_amp of the style reward.
+            c_amp: Scale of the style reward.
         """
         super().__init__()
         self.input_dim = input_dim
         self.eta = eta
         self.lambda_gp = lambda_gp
-        self.reward_scale = reward_scale
+        self.c_amp = c_amp
         self.normalizer = EmpiricalNormalization(input_dim)
         self.mlp = MLP(input_dim, 1, hidden_dims, activation)
 
@@ -141,9 +145,36 @@ class Discriminator(nn.Module):
     @torch.no_grad()
     def reward(self, z: torch.Tensor) -> torch.Tensor:
         """Style reward r_amp ``[batch]`` of raw AMP windows ``[batch, input_dim]``."""
-        return amp_reward(self(z), eta=self.eta, reward_scale=self.reward_scale)
+        return amp_reward(self(z), eta=self.eta, c_amp=self.c_amp)
 
     @torch.no_grad()
     def update_normalization(self, z: torch.Tensor) -> None:
-        """Update the window statistics from raw windows ``[batch, input_dim]`` (only in train mode)."""
-        self.normalizer.update(z)
+        """Update the window statistics from raw windows ``[batch, input_dim]`` (only in train mode).
+
+        The same running update as rsl-rl's ``EmpiricalNormalization.update`` (merged over processes when
+        ``torch.distributed`` is initialized), computed from sums so that an empty batch changes nothing.
+        """
+        norm = self.normalizer
+        if not norm.training or (norm.until is not None and norm.count >= norm.until):
+            return
+        # n, sum z, over every process
+        count_x = torch.tensor(z.shape[0], dtype=norm.count.dtype, device=norm.count.device)
+        sum_x = z.sum(dim=0, keepdim=True)
+        if torch.distributed.is_initialized():
+            torch.distributed.all_reduce(count_x)
+            torch.distributed.all_reduce(sum_x)
+        safe_count = count_x.clamp(min=1).to(z.dtype)
+        mean_x = sum_x / safe_count
+        # biased batch variance around the global batch mean
+        var_sum_x = (z - mean_x).square().sum(dim=0, keepdim=True)
+        if torch.distributed.is_initialized():
+            torch.distributed.all_reduce(var_sum_x)
+        var_x = var_sum_x / safe_count
+        # Chan et al.'s parallel merge of (count, mean, var), as EmpiricalNormalization does
+        total = norm.count + count_x
+        rate = count_x / total.clamp(min=1)
+        delta_mean = mean_x - norm._mean
+        norm.count.copy_(total)
+        norm._mean += rate * delta_mean
+        norm._var += rate * (var_x - norm._var + delta_mean * (mean_x - norm._mean))
+        norm._std.copy_(torch.sqrt(norm._var))

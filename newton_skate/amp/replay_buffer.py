@@ -5,6 +5,10 @@ overfit to the current policy (Peng et al. 2021; the roller-skating paper is sil
 common choice). rsl-rl collects rollouts under ``torch.inference_mode()``; tensors created there are inference
 tensors and can never enter autograd. The storage is therefore allocated once, at construction (outside inference
 mode), and rollouts only write into it in place, which yields normal tensors that D's update can differentiate.
+
+Inserts take an optional per-row ``keep`` mask (AMPPPO drops windows with non-finite values). The write position and
+the fill level are device tensors, so a masked insert costs no host sync: kept rows go to consecutive slots, dropped
+rows to one scratch row behind the ring that is never read.
 """
 
 from __future__ import annotations
@@ -36,34 +40,48 @@ class AMPReplayBuffer:
         self.capacity = capacity
         self.dim = dim
         self.device = torch.device(device)
-        self.storage = torch.zeros(capacity, dim, device=self.device)
-        self._next = 0
-        self._size = 0
+        self._rows = torch.zeros(capacity + 1, dim, device=self.device)
+        """The ring ``[:capacity]`` plus one scratch row that absorbs dropped windows."""
+        self.storage = self._rows[:capacity]
+        """The ring of stored windows ``[capacity, dim]`` (a view)."""
+        self._next = torch.zeros((), dtype=torch.long, device=self.device)
+        """Slot of the next kept window."""
+        self._size = torch.zeros((), dtype=torch.long, device=self.device)
+        """Number of stored windows, at most ``capacity``."""
 
     def __len__(self) -> int:
-        """Return the number of windows stored."""
-        return self._size
+        """Return the number of windows stored (reads the device counter: one host sync)."""
+        return int(self._size)
 
-    def insert(self, windows: torch.Tensor) -> None:
-        """Append windows ``[n, dim]``, overwriting the oldest ones once full (valid inside inference mode)."""
+    def insert(self, windows: torch.Tensor, keep: torch.Tensor | None = None) -> None:
+        """Append the rows of ``windows [n, dim]`` where ``keep [n]`` is true (all when None), in order, overwriting
+        the oldest ones once full. Valid inside inference mode; no host sync."""
         if windows.ndim != 2 or windows.shape[1] != self.dim:
             raise ValueError(f"Expected AMP windows of shape [n, {self.dim}], got {tuple(windows.shape)}.")
-        windows = windows[-self.capacity :]  # only the newest `capacity` rows can survive this insert
         n = windows.shape[0]
-        index = (self._next + torch.arange(n, device=self.device)) % self.capacity
-        self.storage[index] = windows.to(self.device, self.storage.dtype)
-        self._next = (self._next + n) % self.capacity
-        self._size = min(self._size + n, self.capacity)
+        if keep is None:
+            keep = torch.ones(n, dtype=torch.bool, device=self.device)
+        elif keep.shape != (n,):
+            raise ValueError(f"keep mask must have shape ({n},) like the windows' rows, got {tuple(keep.shape)}.")
+        keep = keep.to(self.device, torch.bool)
+        rank = torch.cumsum(keep.long(), 0)  # 1-based rank of each kept row
+        num_kept = rank[-1] if n > 0 else torch.zeros((), dtype=torch.long, device=self.device)
+        # only the newest `capacity` kept rows can survive this insert (older ones would share slots with them)
+        survives = keep & (rank > num_kept - self.capacity)
+        slot = torch.where(survives, (self._next + rank - 1) % self.capacity, self.capacity)
+        self._rows.index_copy_(0, slot, windows.to(self.device, self._rows.dtype))
+        self._next.copy_((self._next + num_kept) % self.capacity)
+        self._size.copy_(torch.clamp(self._size + num_kept, max=self.capacity))
 
     def sample(self, n: int) -> torch.Tensor:
         """Draw ``n`` stored windows uniformly with replacement; returns a fresh ``[n, dim]`` tensor."""
-        if self._size == 0:
+        if len(self) == 0:
             raise RuntimeError("Cannot sample from an empty AMP replay buffer; insert policy windows first.")
-        index = torch.randint(0, self._size, (n,), device=self.device)
+        index = (torch.rand(n, device=self.device) * self._size).long().clamp_(max=self.capacity - 1)
         return self.storage[index]
 
     def latest(self, n: int) -> torch.Tensor:
         """Return the ``min(n, len(self))`` most recently inserted windows, oldest first."""
-        n = min(n, self._size)
+        n = min(n, len(self))
         index = (self._next - n + torch.arange(n, device=self.device)) % self.capacity
         return self.storage[index]

@@ -6,44 +6,53 @@ present, ``logger``, ``run_name``, ``check_for_nan`` and ``torch_compile_mode``.
 ``newton_skate.amp.amp_ppo:AMPPPO``; rsl-rl's own ``PPO.construct_algorithm`` builds it and forwards ``amp_cfg``.
 
 The paper gives the AMP constants (eta, lambda_gp, c_amp), the style/task weights per gait and that PPO uses the
-adaptive KL schedule with gradient clipping. It does not give the remaining PPO numbers, the discriminator
-learning rate or the replay size; those are rsl-rl's defaults and the usual AMP choices, marked below.
+adaptive KL schedule with gradient clipping. The AMP constants have one home, the gait config's ``amp`` block
+(``newton_skate.tasks.common.AmpCfg``): :meth:`AMPCfg.from_task` copies them into the learner config, which has no
+values of its own for them. The paper does not give the remaining PPO numbers, the discriminator learning rate or
+the replay size; those are rsl-rl's defaults and the usual AMP choices, marked below.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from newton_skate.tasks.common import AmpCfg, SkateTaskCfg
 
 
 @dataclass(kw_only=True)
 class DiscriminatorCfg:
-    """Discriminator D_psi and the constants of its loss and reward."""
+    """Network of the discriminator D_psi (its loss and reward constants are in :class:`AMPCfg`)."""
 
     hidden_dims: tuple[int, ...] = (1024, 512)
     """Hidden layer sizes of the D MLP."""
     activation: str = "elu"
     """Hidden activation of the D MLP."""
-    eta: float = 0.4
-    """Scale inside tanh in L_D and r_amp (paper)."""
-    lambda_gp: float = 10.0
-    """Gradient-penalty weight (paper)."""
-    reward_scale: float = 2.0
-    """c_amp in r_amp = c_amp (1 + tanh(eta D)) (paper)."""
 
 
 @dataclass(kw_only=True)
 class AMPCfg:
-    """AMP block of the algorithm config (``algorithm.amp_cfg``)."""
+    """AMP block of the algorithm config (``algorithm.amp_cfg``).
+
+    The first five fields are the gait's AMP constants; build them with :meth:`from_task` so that they are the gait
+    config's values.
+    """
 
     amp_reward_weight: float
-    """w_amp in r = w_amp r_amp + w_task r_task (paper, per gait)."""
+    """w_amp in r = w_amp r_amp + w_task r_task (gait config)."""
     task_reward_weight: float
-    """w_task in r = w_amp r_amp + w_task r_task (paper, per gait)."""
+    """w_task in r = w_amp r_amp + w_task r_task (gait config)."""
+    c_amp: float
+    """Style reward scale, r_amp = c_amp (1 + tanh(eta D)) (gait config)."""
+    eta: float
+    """Scale inside tanh in L_D and r_amp (gait config)."""
+    lambda_gp: float
+    """Gradient-penalty weight of L_D (gait config)."""
     obs_group: str = "amp"
     """Env observation group holding the flattened AMP window of the current step."""
     discriminator: DiscriminatorCfg = field(default_factory=DiscriminatorCfg)
-    """Network and loss constants."""
+    """Network of D."""
     learning_rate: float = 1.0e-4
     """Fixed learning rate of D's own optimizer (not in the paper; common AMP value)."""
     optimizer: str = "adam"
@@ -54,6 +63,18 @@ class AMPCfg:
     """D epochs per iteration; None: the same as PPO."""
     num_mini_batches: int | None = None
     """D mini-batches per epoch; None: the same as PPO. Batch size = rollout size // this."""
+
+    @classmethod
+    def from_task(cls, amp: AmpCfg, **learner_fields: Any) -> AMPCfg:
+        """Build the learner's AMP block from the gait config's ``amp`` block (plus learner-only fields)."""
+        return cls(
+            amp_reward_weight=amp.amp_reward_weight,
+            task_reward_weight=amp.task_reward_weight,
+            c_amp=amp.c_amp,
+            eta=amp.eta,
+            lambda_gp=amp.lambda_gp,
+            **learner_fields,
+        )
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> AMPCfg:
@@ -129,14 +150,29 @@ class AMPRunnerCfg:
     """Env observation groups fed to the critic (privileged)."""
 
 
-def pump_glide_runner_cfg() -> AMPRunnerCfg:
-    """Return a fresh learner config for Pump Glide (w_amp 0.40, w_task 0.60)."""
-    return AMPRunnerCfg(experiment_name="t1_pump_glide", amp=AMPCfg(amp_reward_weight=0.40, task_reward_weight=0.60))
+def pump_glide_runner_cfg(task: SkateTaskCfg | None = None) -> AMPRunnerCfg:
+    """Return a fresh learner config for Pump Glide; AMP constants from ``task`` (default: ``pump_glide_cfg()``)."""
+    if task is None:
+        from newton_skate.tasks.pump_glide import pump_glide_cfg
+
+        task = pump_glide_cfg()
+    _check_gait(task, "pump")
+    return AMPRunnerCfg(experiment_name="t1_pump_glide", amp=AMPCfg.from_task(task.amp))
 
 
-def push_glide_runner_cfg() -> AMPRunnerCfg:
-    """Return a fresh learner config for Push Glide (w_amp 0.45, w_task 0.55)."""
-    return AMPRunnerCfg(experiment_name="t1_push_glide", amp=AMPCfg(amp_reward_weight=0.45, task_reward_weight=0.55))
+def push_glide_runner_cfg(task: SkateTaskCfg | None = None) -> AMPRunnerCfg:
+    """Return a fresh learner config for Push Glide; AMP constants from ``task`` (default: ``push_glide_cfg()``)."""
+    if task is None:
+        from newton_skate.tasks.push_glide import push_glide_cfg
+
+        task = push_glide_cfg()
+    _check_gait(task, "push")
+    return AMPRunnerCfg(experiment_name="t1_push_glide", amp=AMPCfg.from_task(task.amp))
+
+
+def _check_gait(task: SkateTaskCfg, gait: str) -> None:
+    if task.gait != gait:
+        raise ValueError(f"the {gait} learner config needs the {gait} gait config, got gait {task.gait!r}")
 
 
 RUNNER_CFGS = {"pump": pump_glide_runner_cfg, "push": push_glide_runner_cfg}

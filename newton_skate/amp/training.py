@@ -103,7 +103,7 @@ def build_run(args: TrainArgs):
     motion_path = args.motion_file or (REPO_ROOT / env_cfg.amp.motion_file)
     dataset = MotionDataset(motion_path, device=device, seed=args.seed + rank)
 
-    learner = RUNNER_CFGS[args.gait]()
+    learner = RUNNER_CFGS[args.gait](env_cfg)  # AMP constants from the gait config's amp block
     learner.seed = args.seed + rank
     learner.logger = args.logger
     if args.max_iterations is not None:

@@ -13,7 +13,7 @@ import torch.distributed as dist
 import torch.multiprocessing as mp
 from rsl_rl.runners import OnPolicyRunner
 
-from newton_skate.amp.amp_ppo import AMPPPO
+from newton_skate.amp.amp_ppo import AMPPPO, ITERATION_STATISTICS
 from newton_skate.amp.export import check_onnx_matches_torch, export_policy
 from newton_skate.amp.runner_cfg import build_train_cfg, pump_glide_runner_cfg
 
@@ -128,16 +128,142 @@ def test_update_reports_amp_terms_and_keeps_d_learning_rate(point_mass_env, circ
         alg.compute_returns(obs)
     d_before = [p.clone() for p in alg.discriminator.parameters()]
     loss_dict = alg.update()
-    assert {"amp_disc", "amp_d_ref", "amp_d_pi", "amp_grad_penalty", "amp_reward", "task_reward"} <= loss_dict.keys()
-    assert {"value", "surrogate", "entropy"} <= loss_dict.keys()
-    assert loss_dict["task_reward"] == pytest.approx(task_sum / (16 * 8), rel=1e-5)
-    assert 0.0 < loss_dict["amp_reward"] < 4.0
-    assert all(math.isfinite(v) for v in loss_dict.values())
+    # Only losses are returned as losses; the AMP and reward statistics have their own names
+    assert {"discriminator", "discriminator_grad_penalty", "value", "surrogate", "entropy"} <= loss_dict.keys()
+    assert not any(key.startswith("amp") or "reward" in key for key in loss_dict)
+    stats = alg.iteration_statistics
+    assert set(stats) == set(ITERATION_STATISTICS) - {"Reward/task_unclipped_per_step"}  # the point mass has none
+    assert stats["Reward/task_per_step"] == pytest.approx(task_sum / (16 * 8), rel=1e-5)
+    assert 0.0 < stats["AMP/style_reward_per_step"] < 4.0
+    assert stats["Reward/task_weighted_per_step"] == pytest.approx(0.60 * stats["Reward/task_per_step"])
+    assert stats["Reward/style_weighted_per_step"] == pytest.approx(0.40 * stats["AMP/style_reward_per_step"])
+    total = stats["Reward/total_per_step"]
+    assert total == pytest.approx(stats["Reward/task_weighted_per_step"] + stats["Reward/style_weighted_per_step"])
+    assert stats["Reward/task_share"] == pytest.approx(stats["Reward/task_weighted_per_step"] / total)
+    assert stats["Reward/task_share"] + stats["Reward/style_share"] == pytest.approx(1.0)
+    assert stats["AMP/D_gap"] == pytest.approx(stats["AMP/D_ref"] - stats["AMP/D_policy"])
+    assert stats["AMP/nonfinite_windows"] == 0
+    # ... and they ride in the rollout's last log dict, which rsl-rl's logger holds until it logs the iteration
+    assert {k: extras["log"][k] for k in stats} == stats
+    assert all(math.isfinite(v) for v in (*loss_dict.values(), *stats.values()))
     assert any(not torch.equal(a, b) for a, b in zip(d_before, alg.discriminator.parameters(), strict=True))
     # The normalizer saw this rollout's 128 policy windows and 128 reference windows
     assert alg.discriminator.normalizer.count.item() == 2 * 16 * 8
     # PPO's adaptive schedule may move its lr; D's stays at its own value
     assert alg.discriminator_optimizer.param_groups[0]["lr"] == pytest.approx(1.0e-4)
+
+
+def test_mixing_uses_the_envs_task_reward_and_logs_the_unclipped_one(point_mass_env, circle_motion):
+    env = point_mass_env(8)
+    alg = make_runner(env).alg
+    alg.set_motion_reference(circle_motion)
+    obs = env.get_observations()
+    clipped_sum = unclipped_sum = 0.0
+    with torch.inference_mode():
+        for step in range(8):
+            obs, rewards, dones, extras = env.step(alg.act(obs))
+            values = alg.transition.values.squeeze(-1).clone()
+            # an env with only_positive_rewards: returns max(r, 0) and exposes the raw sum
+            unclipped = rewards - 0.9
+            clipped = unclipped.clamp(min=0.0)
+            clipped_sum, unclipped_sum = clipped_sum + clipped.sum().item(), unclipped_sum + unclipped.sum().item()
+            extras["task_reward_unclipped"] = unclipped
+            windows = alg.scored_amp_windows(obs, extras)
+            r_amp = alg.discriminator.reward(windows)
+            alg.process_env_step(obs, clipped, dones, extras)
+            bootstrap = alg.gamma * values * extras["time_outs"]
+            torch.testing.assert_close(alg.storage.rewards[step].squeeze(-1), 0.4 * r_amp + 0.6 * clipped + bootstrap)
+        alg.compute_returns(obs)
+    alg.update()
+    stats = alg.iteration_statistics
+    assert stats["Reward/task_per_step"] == pytest.approx(clipped_sum / 64, rel=1e-5)
+    assert stats["Reward/task_unclipped_per_step"] == pytest.approx(unclipped_sum / 64, rel=1e-5)
+    assert stats["Reward/task_unclipped_per_step"] < stats["Reward/task_per_step"]
+
+
+def _poison(extras: dict, obs, world: int, *, terminal: bool) -> None:
+    """Put a NaN and an inf into one world's scored window (terminal for every world, or the live one)."""
+    if terminal:
+        # hand over every world's closing window, as SkateEnv does
+        windows = obs["amp"].clone()
+        windows[extras["terminal_amp_env_ids"]] = extras["terminal_amp_obs"]
+        windows[world, 3] = float("nan")
+        extras["terminal_amp_obs"], extras["terminal_amp_env_ids"] = windows, torch.arange(windows.shape[0])
+    else:
+        extras["terminal_amp_obs"] = extras["terminal_amp_obs"][extras["terminal_amp_env_ids"] != world]
+        extras["terminal_amp_env_ids"] = extras["terminal_amp_env_ids"][extras["terminal_amp_env_ids"] != world]
+        obs["amp"][world, 0] = float("nan")
+        obs["amp"][world, 5] = float("inf")
+
+
+@pytest.mark.parametrize("terminal", [True, False], ids=["terminal_window", "live_window"])
+def test_nonfinite_windows_never_reach_the_discriminator(point_mass_env, circle_motion, terminal):
+    env = point_mass_env(8)
+    alg = make_runner(env).alg
+    alg.set_motion_reference(circle_motion)
+    obs = env.get_observations()
+    poisoned = {1: 2, 4: 5, 5: 2}  # step -> world
+    with torch.inference_mode():
+        for step in range(8):
+            obs, rewards, dones, extras = env.step(alg.act(obs))
+            values = alg.transition.values.squeeze(-1).clone()
+            if step in poisoned:
+                obs = obs.clone()
+                _poison(extras, obs, poisoned[step], terminal=terminal)
+            alg.process_env_step(obs, rewards, dones, extras)
+            stored = alg.storage.rewards[step].squeeze(-1)
+            assert torch.isfinite(stored).all()
+            if step in poisoned:
+                # the diverged world gets no style reward, only its task reward
+                world = poisoned[step]
+                bootstrap = alg.gamma * values[world] * extras["time_outs"][world]
+                torch.testing.assert_close(stored[world], 0.6 * rewards[world] + bootstrap)
+        alg.compute_returns(obs)
+    # Only the 64 - 3 finite windows were stored
+    assert len(alg.amp_replay_buffer) == 8 * 8 - 3
+    assert torch.isfinite(alg.amp_replay_buffer.storage).all()
+    alg.update()
+    # The normalizer (it saw the 61 kept windows and as many reference windows) and D stay finite
+    normalizer = alg.discriminator.normalizer
+    assert normalizer.count.item() == 2 * 61
+    assert torch.isfinite(normalizer.mean).all() and torch.isfinite(normalizer.std).all()
+    assert all(torch.isfinite(p).all() for p in alg.discriminator.parameters())
+    assert alg.iteration_statistics["AMP/nonfinite_windows"] == 3
+    assert all(math.isfinite(v) for v in alg.iteration_statistics.values())
+    # Every later style reward is finite, and the next iteration counts afresh
+    with torch.inference_mode():
+        for _ in range(8):
+            obs, rewards, dones, extras = env.step(alg.act(obs))
+            r_amp = alg.discriminator.reward(alg.scored_amp_windows(obs, extras))
+            assert torch.isfinite(r_amp).all()
+            alg.process_env_step(obs, rewards, dones, extras)
+        alg.compute_returns(obs)
+    alg.update()
+    assert alg.iteration_statistics["AMP/nonfinite_windows"] == 0
+
+
+@pytest.mark.gpu
+def test_process_env_step_does_not_sync_with_the_host(point_mass_env, circle_motion):
+    env = point_mass_env(8)
+    cfg = tiny_train_cfg()
+    cfg["multi_gpu"] = None
+    alg = AMPPPO.construct_algorithm(env.get_observations().to("cuda"), env, cfg, "cuda")
+    alg.set_motion_reference(circle_motion)
+    with torch.inference_mode():
+        obs = env.get_observations().to("cuda")
+        actions = alg.act(obs).cpu()
+        obs, rewards, dones, extras = env.step(actions)
+        obs = obs.clone()
+        _poison(extras, obs, 3, terminal=True)
+        obs, rewards, dones = obs.to("cuda"), rewards.to("cuda"), dones.to("cuda")
+        extras = {k: v.to("cuda") if torch.is_tensor(v) else v for k, v in extras.items()}
+        torch.cuda.synchronize()
+        torch.cuda.set_sync_debug_mode("error")
+        try:
+            alg.process_env_step(obs, rewards, dones, extras)
+        finally:
+            torch.cuda.set_sync_debug_mode("default")
+    assert len(alg.amp_replay_buffer) == 7
 
 
 def test_motion_reference_must_match_the_amp_window(point_mass_env):
@@ -152,7 +278,7 @@ def test_motion_reference_must_match_the_amp_window(point_mass_env):
         alg.set_motion_reference(object())
 
 
-def test_train_checkpoint_resume_export(point_mass_env, circle_motion, tmp_path):
+def test_train_checkpoint_resume_export(point_mass_env, circle_motion, tmp_path, capsys):
     log_dir = str(tmp_path / "run")
     runner = make_runner(point_mass_env(16), log_dir)
     runner.alg.set_motion_reference(circle_motion)
@@ -166,8 +292,14 @@ def test_train_checkpoint_resume_export(point_mass_env, circle_motion, tmp_path)
     runner.logger.writer.flush()
     events = EventAccumulator(log_dir)
     events.Reload()
-    for key in ("amp_d_ref", "amp_d_pi", "amp_grad_penalty", "amp_disc", "amp_reward", "task_reward"):
-        assert [e.step for e in events.Scalars(f"Loss/{key}")] == [0, 1], key
+    for key in ("Loss/discriminator", "Loss/discriminator_grad_penalty", *ITERATION_STATISTICS):
+        if key != "Reward/task_unclipped_per_step":  # the point mass has no clip
+            assert [e.step for e in events.Scalars(key)] == [0, 1], key
+    assert not [tag for tag in events.Tags()["scalars"] if tag.startswith("Loss/") and "reward" in tag]
+    # ... and printed them in rsl-rl's console block under the same names, not as losses
+    console = capsys.readouterr().out
+    assert console.count("AMP/D_gap:") == 2 and console.count("Reward/task_share:") == 2
+    assert "Mean discriminator loss:" in console and "reward loss" not in console
 
     # Resume into a fresh runner: every parameter, optimizer state, D and the AMP normalizer are bit-identical
     trained = runner.alg.save()

@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import pytest
 import torch
 import torch.nn as nn
+from rsl_rl.modules import EmpiricalNormalization
 
 from newton_skate.amp.discriminator import Discriminator, amp_reward, discriminator_loss
 
 ETA = 0.4
 LAMBDA_GP = 10.0
+PAPER = {"eta": 0.4, "lambda_gp": 10.0, "c_amp": 2.0}
+"""The paper's constants, as the gait configs carry them."""
 
 
 def linear_discriminator(weight: list[float], bias: float) -> nn.Linear:
@@ -87,15 +91,18 @@ def test_gradient_penalty_at_interpolates_hand_computed():
 
 def test_amp_reward_formula():
     d = torch.tensor([-100.0, -1.0, 0.0, 2.5, 100.0])
-    reward = amp_reward(d, eta=0.4, reward_scale=2.0)
+    reward = amp_reward(d, eta=0.4, c_amp=2.0)
     # r_amp = 2 (1 + tanh(0.4 D))
     expected = torch.tensor([0.0, 2.0 * (1.0 + math.tanh(-0.4)), 2.0, 2.0 * (1.0 + math.tanh(1.0)), 4.0])
     torch.testing.assert_close(reward, expected)
 
 
-def test_discriminator_defaults_are_the_papers():
-    disc = Discriminator(300)
-    assert (disc.eta, disc.lambda_gp, disc.reward_scale) == (0.4, 10.0, 2.0)
+def test_discriminator_has_no_constants_of_its_own():
+    # eta, lambda_gp and c_amp come from the gait config only
+    with pytest.raises(TypeError, match="eta"):
+        Discriminator(300)
+    disc = Discriminator(300, **PAPER)
+    assert (disc.eta, disc.lambda_gp, disc.c_amp) == (0.4, 10.0, 2.0)
     linear_sizes = [(m.in_features, m.out_features) for m in disc.mlp if isinstance(m, nn.Linear)]
     assert linear_sizes == [(300, 1024), (1024, 512), (512, 1)]
     assert any(isinstance(m, nn.ELU) for m in disc.mlp)
@@ -103,7 +110,7 @@ def test_discriminator_defaults_are_the_papers():
 
 def test_one_normalizer_for_reference_policy_interpolates_and_reward():
     torch.manual_seed(0)
-    disc = Discriminator(3, hidden_dims=[8, 8])
+    disc = Discriminator(3, hidden_dims=[8, 8], **PAPER)
     data = torch.randn(500, 3) * torch.tensor([1.0, 5.0, 0.1]) + torch.tensor([2.0, -1.0, 0.3])
     disc.train()
     disc.update_normalization(data)
@@ -129,7 +136,7 @@ def test_one_normalizer_for_reference_policy_interpolates_and_reward():
 
 def test_loss_under_bf16_autocast_stays_float32_and_close():
     torch.manual_seed(0)
-    disc = Discriminator(12, (64, 32), "elu", eta=0.4, lambda_gp=10.0, reward_scale=2.0)
+    disc = Discriminator(12, (64, 32), "elu", **PAPER)
     z_ref, z_pi = torch.randn(256, 12), torch.randn(256, 12) + 0.5
     eps = torch.rand(256, 1)
     full = disc.compute_loss(z_ref, z_pi, eps=eps)
@@ -139,3 +146,30 @@ def test_loss_under_bf16_autocast_stays_float32_and_close():
     torch.testing.assert_close(mixed.loss, full.loss, rtol=3e-2, atol=3e-2)
     mixed.loss.backward()
     assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in disc.parameters())
+
+
+def test_normalizer_update_matches_rsl_rl_and_ignores_empty_batches():
+    torch.manual_seed(0)
+    disc = Discriminator(4, hidden_dims=[8], **PAPER)
+    reference = EmpiricalNormalization(4)
+    disc.train()
+    reference.train()
+    for batch in (torch.randn(64, 4) * 3.0 + 1.0, torch.randn(32, 4) - 2.0):
+        disc.update_normalization(batch)
+        reference.update(batch)
+    torch.testing.assert_close(disc.normalizer.mean, reference.mean)
+    torch.testing.assert_close(disc.normalizer.std, reference.std)
+    assert disc.normalizer.count.item() == reference.count.item() == 96
+    # rsl-rl's own update turns an empty batch into NaN statistics; ours leaves them unchanged
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # torch: var() of an empty batch
+        reference.update(torch.zeros(0, 4))
+    assert torch.isnan(reference.mean).all()
+    before = {k: v.clone() for k, v in disc.normalizer.state_dict().items()}
+    disc.update_normalization(torch.zeros(0, 4))
+    for key, value in disc.normalizer.state_dict().items():
+        assert torch.equal(value, before[key]), key
+    # eval mode freezes the statistics
+    disc.eval()
+    disc.update_normalization(torch.randn(8, 4))
+    assert disc.normalizer.count.item() == 96

@@ -46,7 +46,7 @@ def test_empty_and_misshapen_inputs_fail_clearly():
 
 
 def test_windows_inserted_under_inference_mode_train_the_discriminator():
-    disc = Discriminator(6, hidden_dims=[8])
+    disc = Discriminator(6, hidden_dims=[8], eta=0.4, lambda_gp=10.0, c_amp=2.0)
     buffer = AMPReplayBuffer(64, 6)
     with torch.inference_mode():  # as in OnPolicyRunner's rollout
         buffer.insert(torch.randn(32, 6))
@@ -60,7 +60,7 @@ def test_windows_inserted_under_inference_mode_train_the_discriminator():
 
 def test_storage_made_under_inference_mode_would_break_training():
     # The property the buffer protects: a tensor born under inference mode cannot enter autograd ...
-    disc = Discriminator(6, hidden_dims=[8])
+    disc = Discriminator(6, hidden_dims=[8], eta=0.4, lambda_gp=10.0, c_amp=2.0)
     with torch.inference_mode():
         inference_storage = torch.randn(32, 6)
     with pytest.raises(RuntimeError, match="Inference tensors cannot be saved for backward"):
@@ -71,3 +71,30 @@ def test_storage_made_under_inference_mode_would_break_training():
     # ... which is why the buffer refuses to be allocated there
     with torch.inference_mode(), pytest.raises(RuntimeError, match="outside torch.inference_mode"):
         AMPReplayBuffer(8, 6)
+
+
+def test_masked_insert_keeps_only_the_kept_rows_in_order():
+    buffer = AMPReplayBuffer(4, 2)
+    keep = torch.tensor([True, False, True, False, True])
+    buffer.insert(rows(1, 2, 3, 4, 5), keep=keep)
+    assert len(buffer) == 3
+    torch.testing.assert_close(buffer.latest(3), rows(1, 3, 5))
+    # nothing kept: nothing changes
+    buffer.insert(rows(8, 9), keep=torch.tensor([False, False]))
+    assert len(buffer) == 3
+    torch.testing.assert_close(buffer.latest(3), rows(1, 3, 5))
+    # more kept rows than capacity: only the newest kept ones survive, wrapping around the ring
+    buffer.insert(rows(10, 11, 12, 13, 14, 15), keep=torch.tensor([True, True, False, True, True, True]))
+    assert len(buffer) == 4
+    torch.testing.assert_close(buffer.latest(4), rows(11, 13, 14, 15))
+    assert set(buffer.sample(200)[:, 0].tolist()) == {11.0, 13.0, 14.0, 15.0}
+    with pytest.raises(ValueError, match=r"keep mask must have shape \(2,\)"):
+        buffer.insert(rows(1, 2), keep=torch.tensor([True]))
+
+
+def test_all_dropped_buffer_is_empty():
+    buffer = AMPReplayBuffer(4, 2)
+    buffer.insert(rows(1, 2), keep=torch.tensor([False, False]))
+    assert len(buffer) == 0
+    with pytest.raises(RuntimeError, match="empty"):
+        buffer.sample(1)

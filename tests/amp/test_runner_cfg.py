@@ -1,12 +1,18 @@
-"""Learner configs: paper constants per gait, and a dict in the format OnPolicyRunner 5.5 reads."""
+"""Learner configs: AMP constants from the gait configs, and a dict in the format OnPolicyRunner 5.5 reads."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
+import torch
 
+from newton_skate.amp.amp_ppo import AMPPPO
 from newton_skate.amp.runner_cfg import RUNNER_CFGS, AMPCfg, build_train_cfg
+from newton_skate.tasks import GAITS
+
+from .conftest import PointMassEnv
 
 PAPER_WEIGHTS = {"pump": (0.40, 0.60), "push": (0.45, 0.55)}
 """(w_amp, w_task) per gait."""
@@ -17,17 +23,54 @@ def test_gait_configs_carry_the_papers_amp_constants(gait):
     cfg = RUNNER_CFGS[gait]()
     assert (cfg.amp.amp_reward_weight, cfg.amp.task_reward_weight) == PAPER_WEIGHTS[gait]
     assert cfg.amp.amp_reward_weight + cfg.amp.task_reward_weight == pytest.approx(1.0)
-    disc = cfg.amp.discriminator
-    assert (disc.eta, disc.lambda_gp, disc.reward_scale) == (0.4, 10.0, 2.0)
+    assert (cfg.amp.eta, cfg.amp.lambda_gp, cfg.amp.c_amp) == (0.4, 10.0, 2.0)
     assert cfg.ppo.schedule == "adaptive" and cfg.ppo.desired_kl > 0 and cfg.ppo.max_grad_norm > 0
     assert cfg.num_steps_per_env == 24
     assert cfg.actor_hidden_dims == cfg.critic_hidden_dims == (512, 256, 128)
 
 
+def test_learner_amp_constants_have_no_defaults_of_their_own():
+    required = {f.name for f in dataclasses.fields(AMPCfg) if f.default is dataclasses.MISSING
+                and f.default_factory is dataclasses.MISSING}
+    assert required == {"amp_reward_weight", "task_reward_weight", "c_amp", "eta", "lambda_gp"}
+
+
+@pytest.mark.parametrize("gait", sorted(RUNNER_CFGS))
+def test_a_changed_gait_config_changes_the_discriminator_and_the_reward_mix(gait):
+    task = GAITS[gait]()
+    task.amp = dataclasses.replace(task.amp, amp_reward_weight=0.3, task_reward_weight=0.7, c_amp=1.5, eta=0.25,
+                                   lambda_gp=3.0)
+    cfg = RUNNER_CFGS[gait](task)
+    cfg.actor_hidden_dims = cfg.critic_hidden_dims = (8,)
+    cfg.amp.discriminator.hidden_dims = (8,)
+    cfg.amp.replay_buffer_size = 64
+    train_cfg = {**build_train_cfg(cfg), "multi_gpu": None}  # as OnPolicyRunner sets it on one process
+    env = PointMassEnv(4)
+    alg = AMPPPO.construct_algorithm(env.get_observations(), env, train_cfg, "cpu")
+    disc = alg.discriminator
+    assert (disc.eta, disc.lambda_gp, disc.c_amp) == (0.25, 3.0, 1.5)
+    assert (alg.amp_cfg.amp_reward_weight, alg.amp_cfg.task_reward_weight) == (0.3, 0.7)
+    # The stored reward is 0.3 r_amp + 0.7 r_task with r_amp = 1.5 (1 + tanh(0.25 D))
+    with torch.inference_mode():
+        obs = env.get_observations()
+        alg.act(obs)
+        obs, rewards, dones, extras = env.step(torch.zeros(4, 2))
+        alg.process_env_step(obs, rewards, dones, extras)
+        windows = obs["amp"].clone()
+        windows[extras["terminal_amp_env_ids"]] = extras["terminal_amp_obs"]
+        r_amp = 1.5 * (1.0 + torch.tanh(0.25 * disc(windows)))
+    torch.testing.assert_close(alg.storage.rewards[0].squeeze(-1), 0.3 * r_amp + 0.7 * rewards)
+
+
+def test_learner_config_refuses_another_gaits_config():
+    with pytest.raises(ValueError, match="push learner config needs the push gait config"):
+        RUNNER_CFGS["push"](GAITS["pump"]())
+
+
 def test_factories_return_fresh_objects():
     first = RUNNER_CFGS["pump"]()
-    first.amp.discriminator.eta = 99.0
-    assert RUNNER_CFGS["pump"]().amp.discriminator.eta == 0.4
+    first.amp.eta = 99.0
+    assert RUNNER_CFGS["pump"]().amp.eta == 0.4
 
 
 @pytest.mark.parametrize("gait", sorted(RUNNER_CFGS))
