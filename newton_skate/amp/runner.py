@@ -26,6 +26,7 @@ class SkateRunner(OnPolicyRunner):
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu", *, contract: dict):
         self.contract = contract
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        _log_code_state_of_checkouts_only(self.logger)
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's multi-GPU setup (NCCL, one process per GPU), with gloo when running on CPU (tests)."""
@@ -116,3 +117,26 @@ def check_checkpoint(path: Path, contract: dict) -> None:
             f"{path}: observation/action layout {meta['layout_signature']} differs from this run's "
             f"{contract['layout_signature']} (history length, terms, joints or action scales changed)"
         )
+
+
+def _log_code_state_of_checkouts_only(logger) -> None:
+    """Point rsl-rl's code-state hook (``<log_dir>/git/<repo>.diff``) at the newton-skate checkout.
+
+    rsl-rl logs the git diff of ``rsl_rl.__file__``, which is a pip install here: it printed "Could not find git
+    repository" and left an empty ``git/`` folder per run. Keep only paths inside a git checkout (this repository
+    when it is one); with none, skip the hook so no empty folder is made.
+    """
+    import git
+
+    from newton_skate import REPO_ROOT
+
+    checkouts = []
+    for path in (str(REPO_ROOT), *logger.git_status_repos):
+        try:
+            git.Repo(path, search_parent_directories=True)
+        except Exception:  # not a checkout (InvalidGitRepositoryError, NoSuchPathError, git missing)
+            continue
+        checkouts.append(path)
+    logger.git_status_repos = checkouts
+    if not checkouts:
+        logger._store_code_state = list  # rsl-rl's hook returns the files to upload: none

@@ -33,11 +33,12 @@ class TrainArgs:
     gait: Literal["pump", "push"]
     """Which gait pipeline (reference data, discriminator, policy, reward set) to train."""
     num_envs: int | None = None
-    """Parallel worlds; default 4096 on a GPU, 64 on CPU."""
+    """Parallel worlds (>= 1); default 4096 on a GPU, 64 on CPU."""
     max_iterations: int | None = None
-    """Learning iterations; default: the learner config's (30000) on a GPU, 50 on CPU."""
+    """Learning iterations (>= 1); default: the learner config's (30000) on a GPU, 50 on CPU."""
     wheel_model: str = "slices:9"
-    """Wheel collision model: slices:N, sphere, barrel or mesh."""
+    """Wheel collision model: slices:1, slices:3, slices:9, slices:15 (the asset's slice counts), sphere, barrel or
+    mesh."""
     device: str | None = None
     """Warp/torch device, e.g. cuda:0 or cpu; default: CUDA when available."""
     seed: int = 42
@@ -47,12 +48,17 @@ class TrainArgs:
     run_name: str | None = None
     """Run folder name under logs/<gait>/ (default: a timestamp)."""
     logger: Literal["tensorboard", "wandb", "neptune"] = "tensorboard"
+    """Where rsl-rl writes the training curves: TensorBoard event files in the run folder, or W&B / Neptune
+    (their packages and accounts needed)."""
     log_root: Path = REPO_ROOT / "logs"
+    """Root of the run folders: checkpoints, config.json and events go to <log-root>/<gait>/<run-name>/."""
     motion_file: Path | None = None
     """Override the gait's reference dataset (default from the gait config)."""
     num_steps_per_env: int | None = None
     """Rollout length per iteration (default 24)."""
     save_interval: int | None = None
+    """Write model_<it>.pt every this many iterations (default: the learner config's, 500); the last iteration is
+    always saved."""
     distributed: bool = False
     """Multi-GPU with torchrun: one process per GPU, each with its own worlds (NCCL; gloo on CPU)."""
     max_minutes: float | None = None
@@ -98,7 +104,9 @@ def build_run(args: TrainArgs):
         raise ValueError(f"max_minutes must be > 0, got {args.max_minutes}")
     device, rank, world_size = resolve_device(args)
     on_gpu = device.startswith("cuda")
-    num_envs = args.num_envs or (GPU_DEFAULT_ENVS if on_gpu else CPU_DEFAULT_ENVS)
+    num_envs = args.num_envs if args.num_envs is not None else GPU_DEFAULT_ENVS if on_gpu else CPU_DEFAULT_ENVS
+    if num_envs < 1:
+        raise ValueError(f"num_envs must be >= 1, got {num_envs}")
     env_cfg = GAITS[args.gait]()
     motion_path = args.motion_file or (REPO_ROOT / env_cfg.amp.motion_file)
     dataset = MotionDataset(motion_path, device=device, seed=args.seed + rank)
@@ -159,7 +167,12 @@ def run_train(args: TrainArgs) -> Path:
             flush=True,
         )
     budget_s = None if args.max_minutes is None else 60.0 * args.max_minutes
-    runner.learn(learner.max_iterations, init_at_random_ep_len=True, time_budget_s=budget_s)
+    try:
+        runner.learn(learner.max_iterations, init_at_random_ep_len=True, time_budget_s=budget_s)
+    except KeyboardInterrupt:
+        if rank == 0:
+            save_interrupted(runner, log_dir)
+        raise
     if rank == 0:
         from newton_skate.amp.export import check_onnx_matches_torch, export_policy
 
@@ -167,6 +180,20 @@ def run_train(args: TrainArgs) -> Path:
         error = check_onnx_matches_torch(exported.onnx_path, runner)
         print(f"[newton-skate] exported {exported.onnx_path} (max |onnx - torch| = {error:.2e})", flush=True)
     return log_dir
+
+
+def save_interrupted(runner, log_dir: Path) -> None:
+    """Ctrl-C during ``learn``: save the current iteration's checkpoint and close the writer, so the run folder
+    holds valid outputs to resume from."""
+    if getattr(runner.logger, "writer", None) is None:
+        return  # interrupted before rsl-rl opened the run (nothing of it to save)
+    path = log_dir / f"model_{runner.current_learning_iteration}.pt"
+    runner.save(str(path))
+    writer = runner.logger.writer
+    runner.logger.stop_logging_writer()
+    if hasattr(writer, "close"):  # TensorBoard's SummaryWriter: flush the events file
+        writer.close()
+    print(f"[newton-skate] interrupted: saved {path} (resume with --resume {path})", flush=True)
 
 
 def _jsonable(value):

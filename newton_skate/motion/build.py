@@ -1,13 +1,16 @@
 """The motion pipeline end to end: synthesize or import → process → AMP dataset file.
 
-Without ``--source`` a gait's dataset is synthesized at several speeds that span the task's command range
-(Pump Glide commands 0.2-0.7 m/s, Push Glide 0-2 m/s), with cadence rising with speed as in human skating.
-Each clip is processed on its own and becomes its own segment(s), so AMP windows never join two clips.
+Without ``--source`` a gait's dataset is synthesized as *sessions* (``sessions.py``): each stands still, starts
+from rest, glides at several speeds joined by smooth accelerations, slows down and stops, so the dataset covers
+the whole command range (Pump Glide 0-0.7 m/s, denser below 0.3 m/s; Push Glide 0-2 m/s, each session also
+mirrored left/right) including zero speed. ``--source`` imports GMR files instead, or as well with
+``--with-synth``. Each clip is processed on its own and becomes its own segment(s), so AMP windows never join
+two clips.
 """
 
 from __future__ import annotations
 
-import dataclasses
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -16,37 +19,61 @@ from newton_skate.motion.clip import MotionClip
 from newton_skate.motion.dataset import default_dataset_path, save_dataset
 from newton_skate.motion.gmr import load_motion
 from newton_skate.motion.process import ProcessedMotion, ProcessSettings, format_report, process_clip
-from newton_skate.motion.synth import SYNTH_PARAMS, SYNTHESIZERS
+from newton_skate.motion.sessions import (
+    PumpSessionParams,
+    PushSessionParams,
+    SpeedProfile,
+    Variation,
+    mirror_clip,
+    synthesize_pump_session,
+    synthesize_push_session,
+)
+from newton_skate.motion.synth import SYNTHESIZERS
 
-DATASET_VARIANTS: dict[str, tuple[dict[str, float], ...]] = {
-    # Slow pumping narrows the hourglass so the rolling yaw (and hip roll) stays human-like (~20°).
-    "pump": (
-        {"speed": 0.3, "period": 2.2, "stance_width_max": 0.38, "duration": 10.0},
-        {"speed": 0.5, "period": 1.6, "duration": 10.0},
-        {"speed": 0.7, "period": 1.3, "duration": 10.0},
-    ),
-    # Slow pushing pushes back less (the skate must still roll forward at lift-off); fast pushing turns the
-    # skate out less, which keeps the ankle roll inside the soft joint limits.
-    "push": (
-        {"speed": 0.5, "period": 2.6, "push_back": 0.10, "duration": 12.0},
-        {"speed": 0.8, "period": 2.4, "duration": 12.0},
-        {"speed": 1.2, "period": 2.0, "duration": 12.0},
-        {"speed": 1.6, "period": 1.7, "toe_out": 0.35, "duration": 12.0},
-    ),
-}
-"""Synthesizer parameter overrides per committed dataset clip."""
+PUMP_SESSIONS: tuple[tuple[tuple[tuple[float, float], ...], float], ...] = (
+    # (plateaus (speed m/s, hold s), peak acceleration m/s²); dense below 0.3 m/s, every one starts and ends
+    # standing; the last is close to the task's profile (stand, one speed, stop).
+    (((0.0, 2.5), (0.1, 2.0), (0.2, 2.0), (0.3, 2.0), (0.15, 1.5), (0.0, 2.0)), 0.15),
+    (((0.0, 2.0), (0.3, 2.0), (0.5, 2.0), (0.7, 2.5), (0.0, 2.5)), 0.2),
+    (((0.0, 2.0), (0.45, 3.0), (0.25, 2.0), (0.05, 1.5), (0.0, 2.0)), 0.25),
+    (((0.0, 2.0), (0.6, 3.0), (0.35, 2.0), (0.0, 2.5)), 0.2),
+)
+"""Pump Glide sessions of the committed dataset (0-0.7 m/s)."""
+PUSH_SESSIONS: tuple[tuple[tuple[tuple[float, float], ...], float], ...] = (
+    (((0.0, 2.0), (0.5, 2.0), (1.0, 2.0), (0.3, 1.5), (0.0, 2.0)), 0.5),
+    (((0.0, 1.5), (1.3, 2.0), (2.0, 2.5), (0.0, 2.0)), 0.6),
+)
+"""Push Glide sessions of the committed dataset (0-2 m/s); each is also shipped mirrored left/right."""
+DATASET_SEED = 2026
+"""Seed of the first session's variation; session k uses DATASET_SEED + k (mirrors reuse their original's)."""
+
+
+def session_params(gait: str) -> list[PumpSessionParams | PushSessionParams]:
+    """Synthesis parameters of every session of the committed dataset of ``gait``."""
+    if gait == "pump":
+        return [PumpSessionParams(profile=SpeedProfile(plateaus=plateaus, accel=accel),
+                                  variation=Variation(seed=DATASET_SEED + k))
+                for k, (plateaus, accel) in enumerate(PUMP_SESSIONS)]
+    if gait == "push":
+        return [PushSessionParams(profile=SpeedProfile(plateaus=plateaus, accel=accel),
+                                  variation=Variation(seed=DATASET_SEED + k), first_side=k % 2)
+                for k, (plateaus, accel) in enumerate(PUSH_SESSIONS)]
+    raise KeyError(f"unknown gait {gait!r}; choose one of {sorted(SYNTHESIZERS)}")
 
 
 def synthesized_clips(gait: str) -> list[MotionClip]:
-    """Synthesize the clips of ``DATASET_VARIANTS[gait]``."""
-    if gait not in SYNTHESIZERS:
-        raise KeyError(f"unknown gait {gait!r}; choose one of {sorted(SYNTHESIZERS)}")
+    """Synthesize the sessions of the committed dataset of ``gait`` (Push: each also mirrored left/right)."""
     clips = []
-    for overrides in DATASET_VARIANTS[gait]:
-        params = dataclasses.replace(SYNTH_PARAMS[gait](), **overrides)
-        clip = SYNTHESIZERS[gait](params)
-        clip.source = f"synth:{gait}(" + ", ".join(f"{k}={v:g}" for k, v in overrides.items()) + ")"
+    for params in session_params(gait):
+        plateaus = ", ".join(f"{v:g}/{h:g}s" for v, h in params.profile.plateaus)
+        if isinstance(params, PumpSessionParams):
+            clip = synthesize_pump_session(params)
+        else:
+            clip = synthesize_push_session(params)
+        clip.source = f"synth:{gait}-session(seed={params.variation.seed}, accel={params.profile.accel:g}, {plateaus})"
         clips.append(clip)
+        if gait == "push":
+            clips.append(mirror_clip(clip))
     return clips
 
 
@@ -65,12 +92,19 @@ def concatenate_motions(motions: list[ProcessedMotion]) -> ProcessedMotion:
 def build_dataset(
     gait: str,
     *,
-    source: str | Path | None = None,
+    source: str | Path | Sequence[str | Path] | None = None,
+    with_synth: bool = False,
     out: str | Path | None = None,
     settings: ProcessSettings | None = None,
 ) -> tuple[Path, dict, str]:
-    """Build one gait's dataset from ``source`` (a GMR file) or the synthesizer; return (path, report, text)."""
-    clips = synthesized_clips(gait) if source is None else [load_motion(source)]
+    """Build one gait's dataset from GMR file(s) ``source``, the synthesizer, or both (``with_synth``).
+
+    Every clip goes through the same ``process_clip`` and keeps its own segments. Return (path, report, text).
+    """
+    sources = [] if source is None else [source] if isinstance(source, str | Path) else list(source)
+    clips = [load_motion(s) for s in sources]
+    if not sources or with_synth:
+        clips = synthesized_clips(gait) + clips
     processed = [process_clip(clip, settings) for clip in clips]
     motion = concatenate_motions([m for m, _ in processed])
     report = {"gait": gait, "clips": [r for _, r in processed], "frames": int(len(motion.root_pos)),

@@ -17,6 +17,13 @@ File layout (``data/motions/{pump,push}_glide.npz``, float32 unless noted):
 | key_points_w | [T, 4, 3] | AMP key points in the world [m] |
 | segment_ids | [T] int32 | clean segment of each frame |
 | fps, gait, source, version, joint_names, amp_joint_names, report_json | scalars / str arrays | metadata |
+
+Forward speed (for reference-state initialisation that agrees with the command): ``forward_speed(root_quat_xyzw,
+root_lin_vel_w)`` is the root's forward velocity in its yaw (heading) frame [m/s], ``v_x cos ψ + v_y sin ψ``
+with ψ the trunk's heading, per frame (NumPy). ``MotionDataset.frame_forward_speed`` [T] holds it per frame
+and ``MotionDataset.window_forward_speed`` [N] per window (the speed at the window's newest frame, i.e. at the
+state ``sample_states`` would return for that window), both float32 torch tensors on the dataset's device.
+It is computed from the stored states at load time, so the file layout is unchanged.
 """
 
 from __future__ import annotations
@@ -87,6 +94,13 @@ def save_dataset(motion: ProcessedMotion, path: str | Path, *, gait: str, report
     return path
 
 
+def forward_speed(root_quat_xyzw: np.ndarray, root_lin_vel_w: np.ndarray) -> np.ndarray:
+    """Root forward velocity in the yaw (heading) frame [m/s], shape [T], from [T, 4] xyzw and [T, 3] world."""
+    x, y, z, w = (root_quat_xyzw[:, i] for i in range(4))
+    heading = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # yaw of the trunk's x axis
+    return np.cos(heading) * root_lin_vel_w[:, 0] + np.sin(heading) * root_lin_vel_w[:, 1]
+
+
 STATE_KEYS = ("root_pos", "root_quat_xyzw", "root_lin_vel_w", "root_ang_vel_w", "joint_pos", "joint_vel")
 """Reference-state fields returned by ``MotionDataset.sample_states``."""
 
@@ -118,6 +132,11 @@ class MotionDataset:
             self.window_end = torch.as_tensor(data["window_end"].astype(np.int64), device=self.device)
             self.states = {k: torch.as_tensor(data[k], device=self.device) for k in STATE_KEYS}
             self.segment_ids = torch.as_tensor(data["segment_ids"].astype(np.int64), device=self.device)
+            speed = forward_speed(data["root_quat_xyzw"].astype(np.float64), data["root_lin_vel_w"].astype(np.float64))
+            self.frame_forward_speed = torch.as_tensor(speed.astype(np.float32), device=self.device)
+            """Root forward speed in the heading frame per frame [m/s], shape [T] (module docstring)."""
+            self.window_forward_speed = self.frame_forward_speed[self.window_end]
+            """Forward speed at each window's newest frame [m/s], shape [N]."""
         if self.joint_names != t1.JOINT_NAMES:
             raise ValueError(f"{path}: joint order {self.joint_names} differs from T1_serial; rebuild the dataset")
         # on the training device: drawing indices must not copy host memory (a hidden sync) every env step

@@ -53,6 +53,8 @@ class IKSettings:
     free_joints: tuple[str, ...] = field(default=LEG_JOINTS)
     move_base: bool = True
     """Let the floating base move; otherwise only the free joints do."""
+    limit_fraction: float = 1.0
+    """Clip the free joints to this centred fraction of their URDF range (0.9: the env's soft limits)."""
 
 
 @dataclass
@@ -110,6 +112,8 @@ def solve_ik(
     free_links = np.array([int(np.nonzero(tree.joint_index == j)[0][0]) for j in free])
     lower = np.array([t1.JOINTS[j].lower for j in free])
     upper = np.array([t1.JOINTS[j].upper for j in free])
+    margin = 0.5 * (1.0 - settings.limit_fraction) * (upper - lower)
+    lower, upper = lower + margin, upper - margin
 
     root_pos = np.array(root_pos, dtype=np.float64)
     root_rot = Rotation.from_quat(root_quat_xyzw)

@@ -215,7 +215,8 @@ def _push_targets(p: PushGlideParams, time: np.ndarray, foot_z: float, height: f
     return _Targets(trunk, trunk_rot, feet_world, np.stack(yaws, axis=1), arms)
 
 
-def _solve(targets: _Targets, q_nominal: np.ndarray, fps: float, source: str, meta: dict[str, str]) -> MotionClip:
+def _solve(targets: _Targets, q_nominal: np.ndarray, fps: float, source: str, meta: dict[str, str], *,
+           settings: IKSettings | None = None) -> MotionClip:
     num = targets.trunk_pos.shape[0]
     q = np.repeat(q_nominal[None], num, axis=0)
     for name, values in targets.arm_joints.items():
@@ -225,7 +226,7 @@ def _solve(targets: _Targets, q_nominal: np.ndarray, fps: float, source: str, me
         rot = Rotation.from_euler("z", targets.foot_yaw[:, k, None]).as_matrix()
         tasks.append(PoseTask(foot, targets.foot_pos[:, k], rot, position_weight=1.0, rotation_weight=0.3))
     result = solve_ik(tasks, targets.trunk_pos, Rotation.from_matrix(targets.trunk_rot).as_quat(), q,
-                      settings=IKSettings())
+                      settings=settings or IKSettings())
     meta = {**meta, "ik_max_position_error_m": f"{result.max_position_error:.2e}",
             "ik_max_rotation_error_rad": f"{result.max_rotation_error:.2e}"}
     return MotionClip(fps, result.root_pos, result.root_quat_xyzw, result.joint_pos, source=source, meta=meta)

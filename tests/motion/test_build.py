@@ -1,23 +1,24 @@
 """Dataset build: the synthesized variants fit each gait's task, and joined clips keep their own segments."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
-from newton_skate.motion.build import DATASET_VARIANTS, concatenate_motions
+from newton_skate.motion.build import concatenate_motions, session_params
 from newton_skate.motion.dataset import amp_arrays, default_dataset_path
 from newton_skate.motion.process import process_clip
-from newton_skate.motion.synth import SYNTH_PARAMS, PumpGlideParams, synthesize_pump_glide
+from newton_skate.motion.synth import PumpGlideParams, synthesize_pump_glide
 from newton_skate.tasks import GAITS
 
 
 @pytest.mark.parametrize("gait", sorted(GAITS))
-def test_variants_span_the_commanded_speeds(gait):
+def test_sessions_span_the_commanded_speeds_from_rest(gait):
     low, high = GAITS[gait]().commands.lin_vel_x
-    speeds = [dataclasses.replace(SYNTH_PARAMS[gait](), **v).speed for v in DATASET_VARIANTS[gait]]
-    assert all(low <= s <= high for s in speeds)
-    assert max(speeds) - min(speeds) >= 0.5 * (high - low) - 1e-9
+    for params in session_params(gait):
+        plateaus = params.profile.plateaus
+        assert plateaus[0][0] == 0.0 and plateaus[-1][0] == 0.0, "every session starts and ends standing"
+        assert all(0.0 <= speed <= high for speed, _ in plateaus)
+    top = max(speed for params in session_params(gait) for speed, _ in params.profile.plateaus)
+    assert top == pytest.approx(high)
     assert default_dataset_path(gait).name == GAITS[gait]().amp.motion_file.split("/")[-1]
 
 

@@ -53,7 +53,7 @@ def test_windows_do_not_straddle_segments():
 @pytest.mark.parametrize("gait", ["pump", "push"])
 def test_committed_dataset_features_equal_amp_frames_from_kinematics(gait):
     path = default_dataset_path(gait)
-    assert path.stat().st_size < 2e6
+    assert path.stat().st_size < 3.5e6
     with np.load(path) as data:
         frames = amp_frames_from_kinematics(
             data["root_pos"], data["root_quat_xyzw"], data["root_lin_vel_w"], data["root_ang_vel_w"],
