@@ -1,23 +1,26 @@
 """Evaluate a skating policy with the paper's protocols: ``python evaluate.py --gait pump|push [options]``.
 
-``--checkpoint logs/pump/<run>/model_<it>.pt`` (omit for an untrained policy), ``--protocols pump-sweep
-pump-long-horizon``, ``--engine mujoco`` for the MuJoCo sim2sim check, ``--time-scale 0.05 --trials 2`` for a
-quick CPU run. ``--help`` lists every option (newton_skate/eval/evaluation.py); docs/evaluation.md explains the
-protocols and outputs.
+``--checkpoint logs/pump/<run>/model_<it>.pt`` (or the run folder; omit for an untrained policy), ``--protocols
+pump-sweep pump-long-horizon``, ``--engine newton|mujoco`` (MuJoCo sim2sim: the default for push). On a CPU the
+default is one trial per command at full durations (minutes); ``--full`` runs the paper's size. ``--help`` lists
+every option (newton_skate/eval/evaluation.py); docs/evaluation.md explains the protocols and outputs.
 """
 
 from __future__ import annotations
 
 import tyro
 
-from newton_skate.eval.evaluation import EvalArgs, run_evaluation
+from newton_skate.cli import VERBOSE_HELP, run_main
 
 
-def main() -> None:
-    """Parse the command line and evaluate."""
-    args = tyro.cli(EvalArgs, config=(tyro.conf.AvoidSubcommands,))
+def main(argv: list[str]) -> None:
+    """Parse the command line, validate it (before anything is built) and evaluate."""
+    from newton_skate.eval.evaluation import EvalArgs, run_evaluation
+
+    args = tyro.cli(EvalArgs, args=argv, prog="python evaluate.py", config=(tyro.conf.AvoidSubcommands,),
+                    description=f"Evaluate one gait's policy with the paper's protocols. {VERBOSE_HELP}")
     run_evaluation(args)
 
 
 if __name__ == "__main__":
-    main()
+    run_main(main)

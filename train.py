@@ -1,21 +1,38 @@
 """Train a roller-skating policy with AMP-PPO: ``python train.py --gait pump|push [options]``.
 
-``--help`` lists every option (newton_skate/amp/training.py). Multi-GPU:
+``--help`` lists every option (newton_skate/amp/training.py). On a CPU the default is a small run (64 envs,
+50 iterations); the full run is ``--num-envs 4096`` (the GPU default) and 30000 iterations. Multi-GPU:
 ``torchrun --nproc_per_node=N train.py --gait pump --distributed``.
 """
 
 from __future__ import annotations
 
+import datetime
+import os
+
 import tyro
 
-from newton_skate.amp.training import TrainArgs, run_train
+from newton_skate.cli import VERBOSE_HELP, check_train_args, remove_on_failure, run_main, say
 
 
-def main() -> None:
-    """Parse the command line and train."""
-    args = tyro.cli(TrainArgs, config=(tyro.conf.AvoidSubcommands,))
-    run_train(args)
+def main(argv: list[str]) -> None:
+    """Parse and validate the command line (before anything is built), then train."""
+    from newton_skate.amp import training
+
+    args = tyro.cli(training.TrainArgs, args=argv, prog="python train.py", config=(tyro.conf.AvoidSubcommands,),
+                    description=f"Train one gait with AMP-PPO. {VERBOSE_HELP}")
+    check_train_args(args)
+    device, _, _ = training.resolve_device(args)
+    if device == "cpu" and int(os.environ.get("RANK", "0")) == 0 and (args.num_envs is None
+                                                                       or args.max_iterations is None):
+        say(f"CPU run: {args.num_envs or training.CPU_DEFAULT_ENVS} envs x "
+            f"{args.max_iterations or training.CPU_DEFAULT_ITERATIONS} iterations by default (a smoke-size run; "
+            "rsl-rl prints an ETA after every iteration). The paper's size is --num-envs 4096 --max-iterations "
+            "30000, on a GPU.")
+    args.run_name = args.run_name or datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    with remove_on_failure(args.log_root / args.gait / args.run_name, keep="model_*.pt"):
+        training.run_train(args)
 
 
 if __name__ == "__main__":
-    main()
+    run_main(main)

@@ -1,9 +1,20 @@
 """``evaluate.py``: run the evaluation protocols of one gait on one policy and write the report.
 
 Output layout: ``eval/<gait>/<run>/`` with ``metrics.json``, ``report.md``, the PNG figures and
-``recordings/<protocol>.rrd``; with ``--engine mujoco`` also ``policy/policy.onnx`` + ``policy_contract.json``
+``recordings/<protocol>.rrd``; with the MuJoCo engine also ``policy/policy.onnx`` + ``policy_contract.json``
 (the exported policy the MuJoCo runner executes). ``<run>`` defaults to ``<training run>_<checkpoint>`` or
 ``untrained``.
+
+Choices:
+- Engine: Push Glide's velocity table is the paper's MuJoCo test, so ``--gait push`` runs the MuJoCo sim2sim
+  by default (Newton first, then the exported policy in MuJoCo, reported side by side); Pump Glide defaults to
+  Newton only. ``--engine newton`` / ``--engine mujoco`` choose explicitly.
+- Size: the full protocols (64 or 16 trials per command, 576 worlds for the Pump sweep) take hours on a CPU, so
+  on a CPU the default is one trial per command / grid cell at the protocols' full durations (a few minutes);
+  ``--full`` runs the paper's size anyway, ``--trials`` / ``--time-scale`` set it by hand.
+- Everything is validated before an environment is built; a run that fails or is interrupted before its first
+  protocol finishes leaves no output folder, a later interruption writes the report of the finished protocols
+  (``meta.interrupted``) and closes the recordings.
 """
 
 from __future__ import annotations
@@ -16,6 +27,11 @@ from typing import Literal
 from newton_skate import REPO_ROOT
 from newton_skate.eval.protocols import GAIT_PROTOCOLS, PROTOCOLS, ProtocolOptions
 
+CPU_DEFAULT_TRIALS = 1
+"""Trials per command / grid cell on a CPU unless ``--full`` or ``--trials`` (the protocols' own: 64 or 16)."""
+DEFAULT_ENGINES = {"pump": "newton", "push": "mujoco"}
+"""Push Glide's velocity table is the paper's MuJoCo test (Sec. V)."""
+
 
 @dataclass(kw_only=True)
 class EvalArgs:
@@ -24,22 +40,27 @@ class EvalArgs:
     gait: Literal["pump", "push"]
     """Which gait's policy and protocols."""
     checkpoint: str | None = None
-    """rsl-rl checkpoint (logs/<gait>/<run>/model_<it>.pt); omitted or ``untrained``: a freshly initialised policy."""
-    engine: Literal["newton", "mujoco"] = "newton"
-    """``mujoco`` additionally runs the exported ONNX policy in plain MuJoCo (sim2sim) and reports both."""
+    """rsl-rl checkpoint logs/<gait>/<run>/model_<it>.pt, its run folder (the latest checkpoint in it) or a relay
+    folder policies/<gait>; omitted or ``untrained``: a freshly initialised policy."""
+    engine: Literal["newton", "mujoco"] | None = None
+    """``newton``: the Newton env only; ``mujoco``: also the exported ONNX policy in plain MuJoCo (sim2sim), both
+    reported. Default: mujoco for push (the paper's Push Glide table is its MuJoCo test), newton for pump."""
     protocols: tuple[str, ...] | None = None
     """Protocols to run (default: the gait's: pump-sweep pump-long-horizon robustness / push-velocity push-support
     robustness)."""
     trials: int | None = None
-    """Trials per command / grid cell (default: each protocol's, 64 or 16)."""
+    """Trials per command / grid cell (default: each protocol's, 64 or 16; on a CPU 1 unless --full)."""
     time_scale: float = 1.0
     """Multiply every protocol duration (0.05 turns 20 s into 1 s: smoke tests)."""
+    full: bool = False
+    """Run the paper-sized protocols on a CPU too (hours; the default on a GPU)."""
     wheel_model: str = "slices:9"
-    """Wheel collision model: slices:N, sphere, barrel or mesh."""
+    """Wheel collision model: slices:1, slices:3, slices:9, slices:15 (the asset's slice counts), sphere, barrel or
+    mesh."""
     seed: int = 0
     """Seed of initial-state noise, pushes and the untrained policy."""
     device: str | None = None
-    """Warp/torch device of the Newton run (default: CUDA when available)."""
+    """Warp/torch device of the Newton run, cpu or cuda:N (default: CUDA when available)."""
     out_root: Path = REPO_ROOT / "eval"
     """Outputs go to <out_root>/<gait>/<run>/."""
     run_name: str | None = None
@@ -47,86 +68,156 @@ class EvalArgs:
     record_worlds: int = 3
     """Representative trials per protocol recorded to rerun (0: none)."""
     progress: bool = True
-    """Show a progress bar per protocol."""
+    """Show a progress bar (with ETA) per protocol."""
+
+
+@dataclass(frozen=True)
+class EvalPlan:
+    """What ``EvalArgs`` resolve to, checked before anything is built."""
+
+    protocols: tuple[str, ...]
+    checkpoint: Path | None
+    engine: str
+    device: str
+    wheel_model: str
+    trials: int | None
+    out_dir: Path
+    reduced: bool
+    """True when the CPU default size replaced the protocols' own trial counts."""
 
 
 def resolve_protocols(args: EvalArgs) -> tuple[str, ...]:
     """The protocols to run, validated against the registry."""
+    from newton_skate.cli import CliError
+
     names = args.protocols or GAIT_PROTOCOLS[args.gait]
     unknown = [n for n in names if n not in PROTOCOLS]
     if unknown:
-        raise ValueError(f"unknown protocol(s) {unknown}; choose from {sorted(PROTOCOLS)}")
+        raise CliError(f"--protocols: unknown protocol(s) {unknown}; choose from {sorted(PROTOCOLS)}")
     return tuple(names)
 
 
 def resolve_checkpoint(args: EvalArgs) -> Path | None:
-    """The checkpoint path, or None for the untrained policy; raise naming a missing file."""
+    """The policy to load (checkpoint file, run folder → its latest checkpoint, relay folder), or None for the
+    untrained policy; raise ``CliError`` naming a missing, corrupt or other-gait file."""
+    from newton_skate.cli import resolve_policy_source
+
     if args.checkpoint is None or args.checkpoint == "untrained":
         return None
-    path = Path(args.checkpoint)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {path} does not exist (pass a model_<it>.pt or 'untrained')")
-    return path
+    return resolve_policy_source(args.checkpoint, gait=args.gait)
 
 
 def default_run_name(checkpoint: Path | None) -> str:
-    """``<training run>_<checkpoint stem>`` or ``untrained``."""
-    return "untrained" if checkpoint is None else f"{checkpoint.parent.name}_{checkpoint.stem}"
+    """``<training run>_<checkpoint stem>`` (``<relay folder>_relay`` for a relay) or ``untrained``."""
+    if checkpoint is None:
+        return "untrained"
+    if checkpoint.is_dir():
+        return f"{checkpoint.name}_relay"
+    return f"{checkpoint.parent.name}_{checkpoint.stem}"
+
+
+def plan_evaluation(args: EvalArgs) -> EvalPlan:
+    """Validate every argument, file and device of ``args`` (nothing is built or written) and resolve defaults."""
+    from newton_skate.cli import CliError, check_positive, check_wheel_model, resolve_device
+
+    check_positive("--time-scale", args.time_scale, integer=False)
+    check_positive("--trials", args.trials)
+    if args.record_worlds < 0:
+        raise CliError(f"--record-worlds must be >= 0, got {args.record_worlds}")
+    if args.out_root.exists() and not args.out_root.is_dir():
+        raise CliError(f"--out-root {args.out_root} is a file, not a folder")
+    names = resolve_protocols(args)
+    device = resolve_device(args.device)
+    wheel_model = check_wheel_model(args.wheel_model)
+    checkpoint = resolve_checkpoint(args)
+    reduced = device == "cpu" and not args.full and args.trials is None
+    trials = CPU_DEFAULT_TRIALS if reduced else args.trials
+    engine = args.engine or DEFAULT_ENGINES[args.gait]
+    out_dir = Path(args.out_root) / args.gait / (args.run_name or default_run_name(checkpoint))
+    return EvalPlan(protocols=names, checkpoint=checkpoint, engine=engine, device=device, wheel_model=wheel_model,
+                    trials=trials, out_dir=out_dir, reduced=reduced)
 
 
 def run_evaluation(args: EvalArgs) -> Path:
     """Run the protocols on the chosen engine(s); write metrics.json, report.md, figures, recordings; return the dir."""
-    import warp as wp
+    from newton_skate.cli import remove_on_failure, say
 
+    plan = plan_evaluation(args)
+    if plan.reduced:
+        say(f"CPU run: {CPU_DEFAULT_TRIALS} trial per command / grid cell at full durations (a few minutes); "
+            "--full runs the paper's 64/16 trials (hours on a CPU, minutes on a GPU)")
+    with remove_on_failure(plan.out_dir, keep="metrics.json"):
+        return _evaluate(args, plan)
+
+
+def _evaluate(args: EvalArgs, plan: EvalPlan) -> Path:
+    from newton_skate.cli import say
     from newton_skate.eval.newton_engine import NewtonEngine
-    from newton_skate.eval.report import write_outputs
-    from newton_skate.robot.skate import WheelModel
 
-    if args.time_scale <= 0.0:
-        raise ValueError(f"--time-scale must be > 0, got {args.time_scale}")
-    if args.trials is not None and args.trials < 1:
-        raise ValueError(f"--trials must be >= 1, got {args.trials}")
-    WheelModel.parse(args.wheel_model)
-    names = resolve_protocols(args)
-    checkpoint = resolve_checkpoint(args)
-    device = args.device or ("cuda:0" if wp.is_cuda_available() else "cpu")
-    out_dir = Path(args.out_root) / args.gait / (args.run_name or default_run_name(checkpoint))
+    out_dir = plan.out_dir
     out_dir.mkdir(parents=True, exist_ok=True)
-    options = ProtocolOptions(trials=args.trials, time_scale=args.time_scale, seed=args.seed,
+    options = ProtocolOptions(trials=plan.trials, time_scale=args.time_scale, seed=args.seed,
                               record_worlds=args.record_worlds)
-    newton = NewtonEngine(args.gait, checkpoint=checkpoint, wheel_model=args.wheel_model, device=device,
+    newton = NewtonEngine(args.gait, checkpoint=plan.checkpoint, wheel_model=plan.wheel_model, device=plan.device,
                           seed=args.seed, record_dir=out_dir / "recordings" if args.record_worlds > 0 else None,
                           progress=args.progress)
-    engines = {"newton": {}}
-    timings = {}
+    engines: dict[str, dict] = {"newton": {}}
+    timings: dict[str, float] = {}
+
+    def meta(interrupted: bool) -> dict:
+        finished = list(engines["newton"])
+        return {"gait": args.gait, "checkpoint": str(plan.checkpoint) if plan.checkpoint else "untrained",
+                "wheel_model": plan.wheel_model, "device": plan.device, "seed": args.seed,
+                "time_scale": args.time_scale, "trials": plan.trials, "protocols": finished,
+                "dt": newton.contract["control_dt"], "wall_time_s": timings,
+                "recordings": [str(p.relative_to(out_dir)) for p in newton.recordings if p.is_file()],
+                "interrupted": interrupted}
+
+    try:
+        _run_engine(newton, plan.protocols, options, engines["newton"], timings)
+        if plan.engine == "mujoco":
+            mujoco = _mujoco_engine(args, plan, newton, out_dir)
+            engines["mujoco"] = {}
+            _run_engine(mujoco, plan.protocols, options, engines["mujoco"], timings)
+    except KeyboardInterrupt:
+        from newton_skate.replay.recorder import close_open_recorders
+
+        close_open_recorders()
+        if engines["newton"]:  # a report of what finished; nothing (the folder is removed) otherwise
+            if set(engines.get("mujoco", {})) != set(engines["newton"]):
+                engines.pop("mujoco", None)  # side-by-side tables need every protocol on both engines
+            written = _write(engines, meta(interrupted=True), out_dir)
+            say(f"interrupted: wrote the report of {', '.join(engines['newton'])} to {written['report']}")
+        raise
+    written = _write(engines, meta(interrupted=False), out_dir)
+    say(f"wrote {written['report']} ({len(written['figures'])} figures)")
+    return out_dir
+
+
+def _run_engine(engine, names: tuple[str, ...], options: ProtocolOptions, results: dict, timings: dict) -> None:
+    from newton_skate.cli import say
+
     for name in names:
         start = time.perf_counter()
-        engines["newton"][name] = PROTOCOLS[name](newton, options)
-        timings[f"newton/{name}"] = time.perf_counter() - start
-        print(f"[newton-skate] {name} (newton): {timings[f'newton/{name}']:.1f} s", flush=True)
-    if args.engine == "mujoco":
-        from newton_skate.amp.export import export_policy
-        from newton_skate.eval.mujoco_runner import MujocoEngine, TerminationSpec
-        from newton_skate.tasks import GAITS
+        results[name] = PROTOCOLS[name](engine, options)
+        timings[f"{engine.name}/{name}"] = time.perf_counter() - start
+        say(f"{name} ({engine.name}): {timings[f'{engine.name}/{name}']:.1f} s")
 
-        exported = export_policy(newton.runner, out_dir / "policy", newton.contract)
-        t = GAITS[args.gait](evaluation=True).terminations
-        spec = TerminationSpec(min_base_height=t.min_base_height, max_tilt=t.max_tilt,
-                               terminate_on_contact=t.terminate_on_contact)
-        mujoco = MujocoEngine(exported.onnx_path, exported.contract_path, wheel_model=args.wheel_model,
-                              terminations=spec, seed=args.seed, progress=args.progress,
-                              initial_states=newton.initial_states)
-        engines["mujoco"] = {}
-        for name in names:
-            start = time.perf_counter()
-            engines["mujoco"][name] = PROTOCOLS[name](mujoco, options)
-            timings[f"mujoco/{name}"] = time.perf_counter() - start
-            print(f"[newton-skate] {name} (mujoco): {timings[f'mujoco/{name}']:.1f} s", flush=True)
-    recordings = [str(p.relative_to(out_dir)) for p in newton.recordings]
-    meta = {"gait": args.gait, "checkpoint": str(checkpoint) if checkpoint else "untrained",
-            "wheel_model": args.wheel_model, "device": device, "seed": args.seed, "time_scale": args.time_scale,
-            "trials": args.trials, "protocols": list(names), "dt": newton.contract["control_dt"],
-            "wall_time_s": timings, "recordings": recordings}
-    written = write_outputs({"meta": meta, "engines": engines}, out_dir)
-    print(f"[newton-skate] wrote {written['report']} ({len(written['figures'])} figures)", flush=True)
-    return out_dir
+
+def _mujoco_engine(args: EvalArgs, plan: EvalPlan, newton, out_dir: Path):
+    from newton_skate.amp.export import export_policy
+    from newton_skate.eval.mujoco_runner import MujocoEngine, TerminationSpec
+    from newton_skate.tasks import GAITS
+
+    exported = export_policy(newton.runner, out_dir / "policy", newton.contract)
+    t = GAITS[args.gait](evaluation=True).terminations
+    spec = TerminationSpec(min_base_height=t.min_base_height, max_tilt=t.max_tilt,
+                           terminate_on_contact=t.terminate_on_contact)
+    return MujocoEngine(exported.onnx_path, exported.contract_path, wheel_model=plan.wheel_model, terminations=spec,
+                        seed=args.seed, progress=args.progress, initial_states=newton.initial_states)
+
+
+def _write(engines: dict, meta: dict, out_dir: Path) -> dict:
+    from newton_skate.eval.report import write_outputs
+
+    return write_outputs({"meta": meta, "engines": engines}, out_dir)

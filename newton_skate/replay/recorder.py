@@ -11,6 +11,7 @@ Entity layout: ``world_<w>/bodies/<body>``, ``world_<w>/contacts``, ``plots/worl
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +24,9 @@ from newton_skate.sim.model import RobotLayout
 _BODY_COLOR = (170, 175, 185)
 _WHEEL_COLOR = (230, 140, 30)
 _CONTACT_COLOR = (220, 30, 30)
+
+_OPEN_RECORDERS: weakref.WeakSet = weakref.WeakSet()
+"""Recorders not closed yet: ``close_open_recorders`` ends them when a run is interrupted or fails."""
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,8 @@ class SkateRecorder:
         self.spacing = spacing
         self.stream = rr.RecordingStream(app_id)
         self.stream.save(str(self.path))
+        self.closed = False
+        _OPEN_RECORDERS.add(self)
         self.stream.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._log_ground()
         self._log_geometry(model)
@@ -184,9 +190,29 @@ class SkateRecorder:
                 self.stream.log(f"plots/world_{world}/{key}", rr.Scalars(float(value)))
 
     def close(self) -> None:
-        """Flush and close the .rrd file."""
+        """Flush and close the .rrd file (a second call does nothing)."""
+        if self.closed:
+            return
+        self.closed = True
+        _OPEN_RECORDERS.discard(self)
         self.stream.flush()
         self.stream.disconnect()
+
+    def __enter__(self) -> SkateRecorder:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def close_open_recorders() -> list[Path]:
+    """Close every recorder still open (an interrupted or failed run), so each .rrd ends as a valid file with
+    the frames logged so far; return their paths."""
+    paths = []
+    for recorder in list(_OPEN_RECORDERS):
+        recorder.close()
+        paths.append(recorder.path)
+    return paths
 
 
 def read_recording_entities(path: Path | str) -> set[str]:

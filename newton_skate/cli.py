@@ -1,0 +1,381 @@
+"""Shared command-line plumbing of every entry point (``train.py``, ``evaluate.py``, ``python -m newton_skate.*``).
+
+- **One-line errors.** ``run_main`` turns a user's mistake into ``error: <problem and what to do>`` on stderr and
+  a non-zero exit (2 for a bad argument, 1 otherwise), never a traceback; an unexpected exception is also one
+  line, naming its type and pointing at ``--verbose``, which shows the full traceback.
+- **Fail fast.** The ``check_*`` / ``resolve_*`` functions validate devices, wheel models, checkpoints, motion
+  files and sizes *before* any environment is built (building one costs 10-20 s on a CPU), so a mistake is
+  answered in about the time it takes to import torch.
+- **Quiet by default.** Warp's banner, kernel-load lines and missing-driver warning, the ONNX exporter's
+  torchvision notes and known library deprecation warnings are hidden; ``--verbose`` brings them back.
+- **Interrupts.** Ctrl-C and SIGTERM raise ``KeyboardInterrupt`` so entry points can close their outputs
+  (checkpoint + TensorBoard writer, .rrd recordings, a partial report); the process then exits 130.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import re
+import shutil
+import signal
+import sys
+import tempfile
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+VERBOSE_FLAG = "--verbose"
+VERBOSE_HELP = "Add --verbose to show library logs and full tracebacks."
+"""Appended to every command's help text (the flag is handled here, before the command's own parser)."""
+
+CUDA_DRIVER_WARNING = "Could not find or load the NVIDIA CUDA driver"
+"""Warp prints this from C on every CPU-only start (the CPU device works regardless)."""
+
+_USER_ERRORS = (ValueError, FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError)
+"""Exceptions whose message already names the problem (our validation raises these)."""
+
+
+class CliError(ValueError):
+    """A mistake in the command line or its inputs; the message says what is wrong and what to do."""
+
+    def __init__(self, message: str, *, exit_code: int = 2):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+class MissingInputError(CliError, FileNotFoundError):
+    """A file or folder named on the command line does not exist."""
+
+
+# --------------------------------------------------------------------------- running an entry point
+
+
+def split_verbose(argv: Sequence[str]) -> tuple[list[str], bool]:
+    """Remove ``--verbose`` from ``argv``; return (the rest, whether it was given)."""
+    rest = [a for a in argv if a != VERBOSE_FLAG]
+    return rest, len(rest) != len(argv)
+
+
+def run_main(entry: Callable[[list[str]], object], argv: Sequence[str] | None = None) -> None:
+    """Run ``entry(argv)`` (it parses the arguments and does the work) with quiet output and one-line errors.
+
+    Exits the process: 0 on success, 2 for a ``CliError`` (a bad argument), 1 for any other error, 130 when
+    interrupted. ``--verbose`` anywhere in ``argv`` restores library output and lets exceptions propagate.
+    """
+    args, verbose = split_verbose(sys.argv[1:] if argv is None else argv)
+    configure_output(verbose=verbose)
+    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    try:
+        entry(args)
+    except KeyboardInterrupt:
+        _close_recordings()
+        print("interrupted", file=sys.stderr)
+        raise SystemExit(130) from None
+    except Exception as error:
+        _close_recordings()
+        if verbose:
+            raise
+        print(f"error: {error_line(error)}", file=sys.stderr)
+        raise SystemExit(error.exit_code if isinstance(error, CliError) else 1) from None
+
+
+def _close_recordings() -> None:
+    """End the .rrd files a failed or interrupted command still had open (only if the recorder was imported)."""
+    recorder = sys.modules.get("newton_skate.replay.recorder")
+    if recorder is not None:
+        for path in recorder.close_open_recorders():
+            say(f"closed the recording {path} (frames up to the interruption)")
+
+
+def error_line(error: BaseException) -> str:
+    """One line naming the problem: the message of a user error, type + message + a hint for anything else."""
+    if isinstance(error, OSError) and error.filename is not None and error.strerror:
+        message = f"{error.filename}: {error.strerror.lower()}"
+    else:
+        message = str(error) or type(error).__name__
+    message = " ".join(line.strip() for line in message.strip().splitlines() if line.strip())
+    if isinstance(error, (CliError, *_USER_ERRORS)):
+        return message
+    return f"{type(error).__name__}: {message} (unexpected; rerun with --verbose for the traceback)"
+
+
+def _first_line(error: BaseException, limit: int = 100) -> str:
+    text = (str(error).strip().splitlines() or [""])[0]
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _raise_keyboard_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+# --------------------------------------------------------------------------- quiet output
+
+
+def configure_output(*, verbose: bool) -> None:
+    """Silence (or, with ``verbose``, keep) the start-up and library noise of Warp, torch and rsl-rl."""
+    import warp as wp
+
+    if verbose:
+        wp.init()
+        return
+    wp.config.log_level = wp.LOG_WARNING  # banner and "Module ... load on device" lines are INFO
+    _init_warp_without_driver_warning()
+    # torch.onnx registers torchvision ops when exporting and logs a warning per op when torchvision is absent
+    logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)
+    # torch 2.13's own exporter trips its pytree deprecation while copying the graph (not our code)
+    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+
+
+def _init_warp_without_driver_warning() -> None:
+    """``wp.init()`` with stderr captured at the file-descriptor level (Warp warns from C), re-printing all but
+    the missing-CUDA-driver line."""
+    import warp as wp
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as captured:
+        os.dup2(captured.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        captured.seek(0)
+        text = captured.read().decode(errors="replace")
+    for line in text.splitlines():
+        if CUDA_DRIVER_WARNING not in line:
+            print(line, file=sys.stderr)
+
+
+def say(message: str) -> None:
+    """Print one ``[newton-skate]`` status line."""
+    print(f"[newton-skate] {message}", flush=True)
+
+
+# --------------------------------------------------------------------------- validation before building
+
+
+def check_positive(flag: str, value: float | None, *, integer: bool = True) -> None:
+    """Raise ``CliError`` unless ``value`` is None or > 0."""
+    if value is not None and not value > 0:
+        raise CliError(f"{flag} must be {'a positive integer' if integer else '> 0'}, got {value}")
+
+
+def resolve_device(device: str | None, *, flag: str = "--device") -> str:
+    """Return the device to use (``cpu`` or ``cuda:N``; None: CUDA when available); raise ``CliError`` for one
+    this machine does not have."""
+    import warp as wp
+
+    if device is None:
+        return "cuda:0" if wp.is_cuda_available() else "cpu"
+    text = device.strip().lower()
+    if text == "cpu":
+        return "cpu"
+    match = re.fullmatch(r"cuda(?::(\d+))?", text)
+    if match is None:
+        raise CliError(f"{flag} {device!r}: expected cpu, cuda or cuda:N")
+    count = wp.get_cuda_device_count()
+    if count == 0:
+        raise CliError(f"{flag} {device}: this machine has no usable CUDA device (Warp finds no NVIDIA driver); "
+                       f"use --device cpu or leave {flag} out")
+    index = int(match.group(1) or 0)
+    if index >= count:
+        raise CliError(f"{flag} {device}: this machine has {count} CUDA device(s), cuda:0 to cuda:{count - 1}")
+    import torch
+
+    if not torch.cuda.is_available():
+        raise CliError(f"{flag} {device}: Warp sees a GPU but this torch is a CPU build; install a CUDA build of "
+                       "torch (README, Set-up) or use --device cpu")
+    return f"cuda:{index}"
+
+
+def authored_wheel_models(usd_path: Path | None = None) -> list[str]:
+    """The wheel models the USD asset has variants for (``slices:9`` form), read from the asset."""
+    from pxr import Usd
+
+    from newton_skate.usd.author import ROOT_PATH, VARIANT_SET
+
+    if usd_path is None:
+        from newton_skate import USD_DIR
+
+        usd_path = USD_DIR / "t1_skate.usda"
+    if not Path(usd_path).is_file():
+        raise CliError(f"USD asset {usd_path} does not exist; run `python -m newton_skate.usd author` first",
+                       exit_code=1)
+    stage = Usd.Stage.Open(str(usd_path))
+    root = stage.GetPrimAtPath(ROOT_PATH) if stage is not None else None
+    if root is None or not root.IsValid() or not root.GetVariantSets().HasVariantSet(VARIANT_SET):
+        raise CliError(f"USD asset {usd_path} is not a newton-skate asset (no {ROOT_PATH} wheel-model variants); "
+                       "rerun `python -m newton_skate.usd author`", exit_code=1)
+    names = [name.replace("_", ":") for name in root.GetVariantSets().GetVariantSet(VARIANT_SET).GetVariantNames()]
+    slices = sorted((n for n in names if n.startswith("slices:")), key=lambda n: int(n.partition(":")[2] or 0))
+    return slices + sorted(n for n in names if not n.startswith("slices:"))
+
+
+def check_wheel_model(text: str, *, flag: str = "--wheel-model", simulated: bool = True) -> str:
+    """Parse ``text`` (``slices:N``, ``sphere``, ``barrel``, ``mesh``); for a ``simulated`` model also check the
+    asset has it. Return the canonical name."""
+    from newton_skate.robot.skate import WheelModel
+
+    try:
+        model = WheelModel.parse(text)
+    except ValueError as error:
+        raise CliError(f"{flag}: {error}") from None
+    if simulated:
+        authored = authored_wheel_models()
+        if str(model) not in authored:
+            raise CliError(
+                f"{flag} {text}: the robot asset has no such wheel model; choose one of {', '.join(authored)} "
+                "(more slice counts: add them to SUPPORTED_SLICE_COUNTS_HINT in newton_skate/robot/skate.py and "
+                "rerun `python -m newton_skate.usd author`)")
+    return str(model)
+
+
+def _checkpoint_iteration(path: Path) -> int:
+    match = re.fullmatch(r"model_(\d+)\.pt", path.name)
+    return int(match.group(1)) if match else -1
+
+
+def resolve_checkpoint(text: str | Path, *, gait: str | None = None, flag: str = "--checkpoint") -> Path:
+    """Return the checkpoint file ``text`` names: a ``model_<it>.pt``, or a run folder (its latest one).
+
+    The file is opened here, so a truncated or corrupt file, a file that is not a newton-skate checkpoint, or
+    one of the other gait is refused before any environment is built.
+    """
+    path = Path(text).expanduser()
+    if not path.exists():
+        raise MissingInputError(f"{flag} {path} does not exist (pass logs/<gait>/<run>/model_<it>.pt or the run "
+                                "folder)")
+    if path.is_dir():
+        models = sorted((p for p in path.glob("model_*.pt") if _checkpoint_iteration(p) >= 0),
+                        key=_checkpoint_iteration)
+        if not models:
+            raise CliError(f"{flag} {path} is a folder without model_<it>.pt checkpoints")
+        path = models[-1]
+        say(f"{flag}: using {path} (the latest of {len(models)} checkpoint(s) in the folder)")
+    check_checkpoint_file(path, gait=gait, flag=flag)
+    return path
+
+
+def check_checkpoint_file(path: Path, *, gait: str | None = None, flag: str = "--checkpoint") -> dict:
+    """Load ``path`` on the CPU and check it is a readable newton-skate checkpoint (of ``gait``); return it."""
+    import torch
+
+    try:
+        saved = torch.load(path, weights_only=False, map_location="cpu")
+    except Exception as error:  # truncated zips, pickles and random bytes raise many types
+        raise CliError(f"{flag} {path}: not a readable PyTorch checkpoint, the file is truncated or corrupt "
+                       f"({type(error).__name__}: {_first_line(error)})", exit_code=1) from None
+    if not isinstance(saved, dict) or "actor_state_dict" not in saved:
+        raise CliError(f"{flag} {path}: not an rsl-rl checkpoint (no actor_state_dict); pass a model_<it>.pt "
+                       "written by train.py", exit_code=1)
+    meta = (saved.get("infos") or {}).get("newton_skate")
+    if meta is None:
+        raise CliError(f"{flag} {path}: not a newton-skate checkpoint (no gait/layout metadata)", exit_code=1)
+    if gait is not None and meta.get("gait") != gait:
+        raise CliError(f"{flag} {path}: checkpoint of the {meta.get('gait')} gait, this run is --gait {gait}")
+    return saved
+
+
+def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--motion-file") -> None:
+    """Open an AMP dataset (``data/motions/<gait>_glide.npz``) and check it is one, of ``gait``."""
+    import zipfile
+
+    from newton_skate.motion.dataset import MotionDataset
+
+    if Path(path).suffix.lower() != ".npz":
+        raise CliError(f"{flag} {path}: expected an .npz AMP dataset (data/motions/<gait>_glide.npz); a GMR clip "
+                       "becomes one with `python -m newton_skate.motion build --gait <gait> --source <clip>`")
+    try:
+        dataset = MotionDataset(path, device="cpu")
+    except FileNotFoundError as error:
+        raise MissingInputError(f"{flag}: {error}") from None
+    except (ValueError, KeyError, OSError, zipfile.BadZipFile, EOFError) as error:
+        raise CliError(f"{flag} {path}: not a newton-skate motion dataset ({type(error).__name__}: "
+                       f"{_first_line(error)}); build one with `python -m newton_skate.motion build`",
+                       exit_code=1) from None
+    if gait is not None and dataset.gait != gait:
+        raise CliError(f"{flag} {path}: dataset of the {dataset.gait} gait, this run is --gait {gait}")
+
+
+def check_input_file(path: Path | None, *, flag: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Raise ``CliError`` unless ``path`` is None or an existing file (with one of ``suffixes``)."""
+    if path is None:
+        return
+    if not Path(path).is_file():
+        raise MissingInputError(f"{flag} {path} does not exist" if not Path(path).exists() else
+                                f"{flag} {path} is a folder, not a file")
+    if suffixes and Path(path).suffix.lower() not in suffixes:
+        raise CliError(f"{flag} {path}: expected a {' or '.join(suffixes)} file")
+
+
+def check_output_file(path: Path | None, *, flag: str, suffixes: tuple[str, ...] = ()) -> Path | None:
+    """Check an output path's extension and that its folder can be created; return it absolute (or None)."""
+    if path is None:
+        return None
+    path = Path(path).expanduser()
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise CliError(f"{flag} {path}: expected a path ending in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise CliError(f"{flag} {path} is a folder; give a file name")
+    parent = path.resolve().parent
+    existing = next((p for p in (parent, *parent.parents) if p.exists()), None)
+    if existing is not None and (not existing.is_dir() or not os.access(existing, os.W_OK)):
+        raise CliError(f"{flag} {path}: cannot write under {existing}")
+    return path.resolve()
+
+
+def resolve_policy_source(text: str | Path, *, gait: str | None = None, flag: str = "--checkpoint") -> Path:
+    """A policy to load: a relay folder (``policies/<gait>`` holding ``state.pt``) or its ``state.pt`` as given,
+    else a checkpoint file or run folder through ``resolve_checkpoint``."""
+    path = Path(text).expanduser()
+    if path.name == "state.pt" and path.is_file() or path.is_dir() and (path / "state.pt").is_file():
+        return path
+    if path.is_dir() and not any(path.glob("model_*.pt")):
+        raise CliError(f"{flag} {path} is a folder with neither model_<it>.pt checkpoints (a training run) nor "
+                       "state.pt (a relay folder)")
+    return resolve_checkpoint(path, gait=gait, flag=flag)
+
+
+@contextlib.contextmanager
+def remove_on_failure(folder: Path, *, keep: str):
+    """Remove ``folder`` (and the empty parents made for it) if the block fails or is interrupted before
+    anything matching the glob ``keep`` was written into it; a folder that existed before is left alone."""
+    folder = Path(folder).resolve()
+    first_existing = next(p for p in (folder, *folder.parents) if p.exists())
+    try:
+        yield
+    except BaseException:
+        if first_existing != folder and folder.is_dir() and not any(folder.glob(keep)):
+            shutil.rmtree(folder, ignore_errors=True)
+            for parent in folder.parents:
+                if parent == first_existing or not parent.is_dir() or any(parent.iterdir()):
+                    break
+                parent.rmdir()
+        raise
+
+
+def check_train_args(args) -> None:
+    """Validate ``TrainArgs`` before anything is built; resolve ``--resume`` (a run folder → its latest
+    checkpoint) in place."""
+    from newton_skate.amp.training import resolve_device as resolve_train_device
+
+    for flag, value in (("--num-envs", args.num_envs), ("--max-iterations", args.max_iterations),
+                        ("--num-steps-per-env", args.num_steps_per_env), ("--save-interval", args.save_interval),
+                        ("--handover-trials", getattr(args, "handover_trials", None))):
+        check_positive(flag, value)
+    for flag, value in (("--max-minutes", args.max_minutes),
+                        ("--handover-time-scale", getattr(args, "handover_time_scale", None))):
+        check_positive(flag, value, integer=False)
+    if args.device is not None:
+        args.device = resolve_device(args.device)
+    resolve_train_device(args)  # torchrun / --distributed consistency
+    args.wheel_model = check_wheel_model(args.wheel_model)
+    if args.motion_file is not None:
+        check_motion_dataset(args.motion_file, gait=args.gait)
+    if args.resume is not None:
+        args.resume = resolve_policy_source(args.resume, gait=args.gait, flag="--resume")
+    if args.log_root.exists() and not args.log_root.is_dir():
+        raise CliError(f"--log-root {args.log_root} is a file, not a folder")
