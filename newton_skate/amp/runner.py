@@ -1,14 +1,23 @@
-"""rsl-rl's ``OnPolicyRunner`` with three additions: gloo on CPU for multi-process runs, checkpoints that
-carry the policy contract so a checkpoint from another gait or observation layout is refused, and an optional
-wall-clock budget (``learn(..., time_budget_s=...)``) that ends training after the iteration that crosses it."""
+"""rsl-rl's ``OnPolicyRunner`` with these additions: gloo on CPU for multi-process runs, checkpoints that
+carry the policy contract so a checkpoint from another gait or observation layout is refused, an optional
+wall-clock budget (``learn(..., time_budget_s=...)``) that ends training after the iteration that crosses it,
+training state that survives a resume (the env's curriculum simulation-step counter and PPO's adaptive learning
+rate are stored in every checkpoint and restored on load), resuming from a relay folder (``policies/<gait>``,
+``newton_skate/relay``) as well as from a checkpoint file, and a per-iteration summary
+(``<log_dir>/iterations.jsonl``: episode length, termination shares, task/style reward, D(ref), D(pi), action std,
+learning rate, throughput) that the relay hand-over reduces into ``progress.csv``."""
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
+import warp as wp
 from rsl_rl.runners import OnPolicyRunner
 
 
@@ -20,6 +29,10 @@ class _TimeBudgetReached(Exception):
     """Raised from the logging hook to leave rsl-rl's iteration loop once the wall-clock budget is spent."""
 
 
+ITERATIONS_FILENAME = "iterations.jsonl"
+"""Per-iteration summary lines written into the run's log dir (rank 0)."""
+
+
 class SkateRunner(OnPolicyRunner):
     """``OnPolicyRunner`` whose checkpoints record (and check) the policy contract's layout signature."""
 
@@ -27,6 +40,48 @@ class SkateRunner(OnPolicyRunner):
         self.contract = contract
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         _log_code_state_of_checkouts_only(self.logger)
+        self.iterations_done = 0
+        """Learning iterations completed (over all resumed chunks); the next one has this index in a relay."""
+        self.loaded_state: dict | None = None
+        """Metadata of the state this runner was resumed from (relay folder or checkpoint), None for a fresh run."""
+
+    # ------------------------------------------------------------------ resumable training state
+
+    @property
+    def sim_step_counter(self) -> int:
+        """The env's curriculum simulation-step counter (kernels/curriculum.py), read from the device."""
+        return int(self._step_counter_array().numpy()[0])
+
+    @sim_step_counter.setter
+    def sim_step_counter(self, value: int) -> None:
+        value = int(value)
+        if not 0 <= value < 2**31:
+            raise ValueError(f"sim_step_counter must be in [0, 2^31), got {value}")
+        # in place: a captured CUDA graph keeps reading the same array
+        self._step_counter_array().assign(np.array([value], dtype=np.int32))
+
+    def _step_counter_array(self) -> wp.array:
+        buf = getattr(self.env, "buf", None)
+        counter = getattr(buf, "step_counter", None)
+        if counter is None:
+            raise TypeError(f"{type(self.env).__name__} has no buf.step_counter (the curriculum's simulation step)")
+        return counter
+
+    def set_learning_rate(self, learning_rate: float) -> None:
+        """Set PPO's current (adaptive-schedule) learning rate in the algorithm and every optimizer group."""
+        if not (math.isfinite(learning_rate) and learning_rate > 0):
+            raise ValueError(f"learning rate must be finite and > 0, got {learning_rate}")
+        self.alg.learning_rate = float(learning_rate)
+        for group in self.alg.optimizer.param_groups:
+            group["lr"] = float(learning_rate)
+
+    def training_state(self) -> dict:
+        """The non-network training state a resume must restore (JSON-ready)."""
+        return {
+            "sim_step_counter": self.sim_step_counter,
+            "learning_rate": float(self.alg.learning_rate),
+            "iterations_done": int(self.iterations_done),
+        }
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's multi-GPU setup (NCCL, one process per GPU), with gloo when running on CPU (tests)."""
@@ -55,16 +110,22 @@ class SkateRunner(OnPolicyRunner):
         The budget is checked after rsl-rl has logged the iteration (its loop has no other hook); in a
         distributed run rank 0 decides and broadcasts, so every rank leaves at the same iteration.
         """
-        if time_budget_s is None:
-            super().learn(num_learning_iterations, init_at_random_ep_len)
-            return
-        if time_budget_s <= 0:
+        if time_budget_s is not None and time_budget_s <= 0:
             raise ValueError(f"time_budget_s must be > 0, got {time_budget_s}")
-        deadline = time.monotonic() + time_budget_s
+        deadline = None if time_budget_s is None else time.monotonic() + time_budget_s
         log_iteration = self.logger.log
+        started = time.monotonic()
 
         def log_then_check(*args, **kwargs):
+            self.iterations_done = int(kwargs["it"]) + 1
+            summary = self._iteration_summary(**kwargs) if self.logger.writer is not None else None
             log_iteration(*args, **kwargs)
+            if summary is not None:
+                summary["elapsed_s"] = time.monotonic() - started
+                with open(Path(self.logger.log_dir) / ITERATIONS_FILENAME, "a") as file:
+                    file.write(json.dumps(summary) + "\n")
+            if deadline is None:
+                return
             stop = time.monotonic() >= deadline
             if self.is_distributed:
                 flag = torch.tensor([float(stop)], device=self.device)
@@ -83,19 +144,61 @@ class SkateRunner(OnPolicyRunner):
         finally:
             self.logger.log = log_iteration
 
+    def _iteration_summary(self, *, it: int, collect_time: float, learn_time: float, loss_dict: dict,
+                           learning_rate: float, action_std: torch.Tensor, **_) -> dict:
+        """One JSON line per iteration: the numbers the relay's progress.csv is made of (rank 0 only)."""
+        logger = self.logger
+        summary = {"iteration": int(it), "collect_s": float(collect_time), "learn_s": float(learn_time),
+                   "env_steps": int(self.cfg["num_steps_per_env"] * self.env.num_envs * logger.gpu_world_size),
+                   "learning_rate": float(learning_rate), "action_std": float(action_std.mean().item()),
+                   "sim_step_counter": self.sim_step_counter}
+        summary["losses"] = {k: float(v) for k, v in loss_dict.items()}
+        if len(logger.lenbuffer) > 0:
+            summary["mean_episode_length_steps"] = float(np.mean(logger.lenbuffer))
+            summary["mean_episode_return"] = float(np.mean(logger.rewbuffer))
+        # mean over the rollout's steps of each episode log entry, with one device-to-host copy for all keys
+        keys = list(dict.fromkeys(k for step in logger.ep_extras for k in step))
+        means = [torch.stack([torch.as_tensor(step[k], device=self.device).float().mean()
+                              for step in logger.ep_extras if k in step]).mean() for k in keys]
+        summary["episode"] = dict(zip(keys, torch.stack(means).tolist(), strict=True)) if keys else {}
+        return summary
+
     def save(self, path: str, infos: dict | None = None) -> None:
-        """Save rsl-rl's checkpoint with the gait, wheel model and layout signature in ``infos``."""
+        """Save rsl-rl's checkpoint with the gait, wheel model, layout signature and the training state
+        (curriculum simulation step, current learning rate) in ``infos``."""
         infos = dict(infos or {})
         infos["newton_skate"] = {
             "gait": self.contract["gait"],
             "wheel_model": self.contract["wheel_model"],
             "layout_signature": self.contract["layout_signature"],
+            **self.training_state(),
         }
         super().save(path, infos)
 
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
+             map_location: str | None = None) -> dict:
+        """rsl-rl's ``load``; when the iteration is loaded (a resume), also the curriculum simulation step and the
+        learning rate saved in ``infos`` (checkpoints written before they were saved keep the fresh values)."""
+        infos = super().load(path, load_cfg=load_cfg, strict=strict, map_location=map_location)
+        meta = (infos or {}).get("newton_skate") or {}
+        if load_cfg is None or load_cfg.get("iteration"):
+            if "sim_step_counter" in meta:
+                self.sim_step_counter = meta["sim_step_counter"]
+            if "learning_rate" in meta and (load_cfg is not None and not load_cfg.get("optimizer")):
+                self.set_learning_rate(meta["learning_rate"])
+            # model_<it>.pt is written after iteration ``it``: it + 1 are complete (rsl-rl resumes at ``it``)
+            self.iterations_done = int(self.current_learning_iteration) + 1
+            self.loaded_state = {"source": str(path), **meta}
+        return infos
+
     def load_checked(self, path: str | Path, load_cfg: dict | None = None) -> dict:
-        """Load a checkpoint after checking it exists and matches this run's gait and observation layout."""
+        """Load a checkpoint file or a relay folder/state file (``policies/<gait>``, ``state.pt``) after checking
+        that it exists and matches this run's gait and observation layout."""
         path = Path(path)
+        from newton_skate.relay.state import is_relay_state, load_relay_state
+
+        if is_relay_state(path):
+            return load_relay_state(self, path, load_cfg=load_cfg)
         if not path.is_file():
             raise FileNotFoundError(f"checkpoint {path} does not exist")
         check_checkpoint(path, self.contract)

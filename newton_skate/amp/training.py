@@ -2,7 +2,10 @@
 
 Output layout: ``logs/<gait>/<run>/`` with rsl-rl's checkpoints (``model_<it>.pt``) and TensorBoard events,
 ``config.json`` (the resolved env + learner + CLI config, written before the runner mutates its dict) and, at
-the end, ``exported/policy.onnx`` + ``exported/policy_contract.json``.
+the end, ``exported/policy.onnx`` + ``exported/policy_contract.json``. For the training relay
+(``newton_skate/relay``) also ``iterations.jsonl`` (one summary per iteration) and ``relay_chunk.json`` (what this
+chunk resumed from, its device, wall clock and iterations); ``--handover policies/<gait>`` hands the chunk over at
+the end (state, ONNX, evaluation, a progress.csv row).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import dataclasses
 import datetime
 import json
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -24,6 +28,8 @@ from newton_skate.robot.skate import WheelModel
 GPU_DEFAULT_ENVS = 4096
 CPU_DEFAULT_ENVS = 64
 CPU_DEFAULT_ITERATIONS = 50
+PROCESS_START = time.time()
+"""Roughly when this process started (this module is imported first by train.py): the chunk's wall clock."""
 
 
 @dataclass(kw_only=True)
@@ -44,7 +50,15 @@ class TrainArgs:
     seed: int = 42
     """Seed; each distributed rank adds its rank."""
     resume: Path | None = None
-    """Checkpoint (model_<it>.pt) to resume from: restores policy, critic, optimizers, discriminator, normalizers."""
+    """Resume from a relay folder (policies/<gait>: networks, normalizers, iteration, curriculum step, learning rate)
+    or a checkpoint (model_<it>.pt: also both optimizers); the curriculum step counter is restored from both."""
+    handover: Path | None = None
+    """After training, hand the chunk over to this relay folder (policies/<gait>): state, ONNX, evaluation and a
+    progress.csv row (newton_skate/relay/handover.py)."""
+    handover_trials: int = 16
+    """Trials per command of the hand-over evaluation."""
+    handover_time_scale: float = 1.0
+    """Time scale of the hand-over evaluation (< 1 shortens it; CPU tests)."""
     run_name: str | None = None
     """Run folder name under logs/<gait>/ (default: a timestamp)."""
     logger: Literal["tensorboard", "wandb", "neptune"] = "tensorboard"
@@ -167,6 +181,14 @@ def run_train(args: TrainArgs) -> Path:
             flush=True,
         )
     budget_s = None if args.max_minutes is None else 60.0 * args.max_minutes
+    chunk = None
+    if rank == 0:
+        from newton_skate.relay.handover import check_can_hand_over, start_chunk
+
+        resumed = runner.loaded_state
+        if args.handover is not None:
+            check_can_hand_over(args.handover, resumed)
+        chunk = start_chunk(log_dir, runner, env, resumed)
     try:
         runner.learn(learner.max_iterations, init_at_random_ep_len=True, time_budget_s=budget_s)
     except KeyboardInterrupt:
@@ -175,10 +197,15 @@ def run_train(args: TrainArgs) -> Path:
         raise
     if rank == 0:
         from newton_skate.amp.export import check_onnx_matches_torch, export_policy
+        from newton_skate.relay.handover import finish_chunk, handover, process_wall_s
 
         exported = export_policy(runner, log_dir / "exported", contract)
         error = check_onnx_matches_torch(exported.onnx_path, runner)
         print(f"[newton-skate] exported {exported.onnx_path} (max |onnx - torch| = {error:.2e})", flush=True)
+        finish_chunk(log_dir, chunk, runner, train_wall_s=process_wall_s())
+        if args.handover is not None:
+            handover(run_dir=log_dir, out_dir=args.handover, trials=args.handover_trials,
+                     time_scale=args.handover_time_scale, device=env.device)
     return log_dir
 
 

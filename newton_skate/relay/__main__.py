@@ -1,0 +1,111 @@
+"""``python -m newton_skate.relay handover|show|evaluate|pack-cache|unpack-cache`` (the training relay's commands).
+
+    python -m newton_skate.relay handover --run logs/pump/<run> --out policies/pump [--gpu-minutes X]
+    python -m newton_skate.relay show policies/pump
+    python -m newton_skate.relay evaluate policies/pump --time-scale 0.05 --trials 2
+    python -m newton_skate.relay pack-cache .warp_cache $OUT
+    python -m newton_skate.relay unpack-cache .warp_cache_parts .warp_cache
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the command line and run one relay command; errors print one line and return 2."""
+    parser = argparse.ArgumentParser(prog="python -m newton_skate.relay", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    h = sub.add_parser("handover", help="hand a training chunk over to policies/<gait>")
+    h.add_argument("--run", type=Path, required=True, help="the chunk's train.py folder, logs/<gait>/<run>")
+    h.add_argument("--out", type=Path, required=True, help="the relay folder, policies/<gait>")
+    h.add_argument("--gait", choices=("pump", "push"), help="checked against the run's gait")
+    h.add_argument("--gpu-minutes", type=float, help="this chunk's GPU wall clock [min] (default: measured)")
+    h.add_argument("--checkpoint", type=Path, help="default: the run's last model_<it>.pt")
+    h.add_argument("--device", help="evaluation device (default: the run's)")
+    h.add_argument("--trials", type=int, default=16, help="trials per command (default 16)")
+    h.add_argument("--time-scale", type=float, default=1.0, help="shorten the evaluation (< 1; CPU tests)")
+    h.add_argument("--with-optimizer", action="store_true", help="also write optimizer.pt (~12 MB more)")
+    h.add_argument("--no-eval", action="store_true", help="skip the evaluation (state, ONNX and row only)")
+    h.add_argument("--force", action="store_true", help="replace a relay of another lineage in --out")
+    s = sub.add_parser("show", help="print a relay folder's state and progress.csv")
+    s.add_argument("path", type=Path)
+    e = sub.add_parser("evaluate", help="run the hand-over evaluation on a relay folder or checkpoint")
+    e.add_argument("path", type=Path, nargs="?", help="relay folder, state.pt or model_<it>.pt; omit: untrained")
+    e.add_argument("--gait", choices=("pump", "push"))
+    e.add_argument("--device", default=None)
+    e.add_argument("--trials", type=int, default=16)
+    e.add_argument("--time-scale", type=float, default=1.0)
+    p = sub.add_parser("pack-cache", help="pack a Warp kernel cache into <= 16 MiB tar parts")
+    p.add_argument("cache_dir", type=Path)
+    p.add_argument("out_dir", type=Path)
+    p.add_argument("--max-parts", type=int, default=4)
+    u = sub.add_parser("unpack-cache", help="extract packed Warp kernel cache parts")
+    u.add_argument("parts_dir", type=Path)
+    u.add_argument("cache_dir", type=Path)
+    args = parser.parse_args(argv)
+    try:
+        return _run(args)
+    except (FileNotFoundError, ValueError) as error:  # RelayStateError and CheckpointMismatchError included
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+
+
+def _run(args) -> int:
+    if args.command == "handover":
+        from newton_skate.relay.handover import handover
+
+        config = args.run / "config.json"
+        if args.gait is not None and config.is_file():
+            gait = json.loads(config.read_text())["contract"]["gait"]
+            if gait != args.gait:
+                raise ValueError(f"--gait {args.gait} but {args.run} trained {gait}")
+        handover(run_dir=args.run, out_dir=args.out, gpu_minutes=args.gpu_minutes, checkpoint=args.checkpoint,
+                 device=args.device, trials=args.trials, time_scale=args.time_scale,
+                 with_optimizer=args.with_optimizer, force=args.force, evaluate=not args.no_eval)
+    elif args.command == "show":
+        from newton_skate.relay.state import read_state
+
+        state = read_state(args.path)
+        summary = {k: state[k] for k in ("gait", "wheel_model", "iteration", "sim_step_counter", "learning_rate")}
+        print(json.dumps(summary | {"relay": state["relay"]}, indent=2))
+        progress = (args.path if args.path.is_dir() else args.path.parent) / "progress.csv"
+        if progress.is_file():
+            print(progress.read_text(), end="")
+    elif args.command == "evaluate":
+        from newton_skate.relay.evaluation import handover_evaluation
+
+        gait = args.gait
+        if gait is None:
+            if args.path is None:
+                raise ValueError("pass --gait for the untrained policy")
+            from newton_skate.relay.state import is_relay_state, read_state
+
+            if not is_relay_state(args.path):
+                raise ValueError("pass --gait with a checkpoint file")
+            gait = read_state(args.path)["gait"]
+        import warp as wp
+
+        device = args.device or ("cuda:0" if wp.is_cuda_available() else "cpu")
+        result = handover_evaluation(gait, args.path, device=device, trials=args.trials, time_scale=args.time_scale)
+        result.pop("engine")
+        print(json.dumps(result, indent=2))
+    elif args.command == "pack-cache":
+        from newton_skate.relay.warp_cache import pack
+
+        parts = pack(args.cache_dir, args.out_dir, max_parts=args.max_parts)
+        total = sum(p.stat().st_size for p in parts)
+        print(f"packed {args.cache_dir} into {len(parts)} part(s), {total / 2**20:.1f} MiB: "
+              + " ".join(p.name for p in parts))
+    elif args.command == "unpack-cache":
+        from newton_skate.relay.warp_cache import unpack
+
+        print(f"extracted {unpack(args.parts_dir, args.cache_dir)} files into {args.cache_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

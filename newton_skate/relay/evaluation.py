@@ -1,0 +1,81 @@
+"""The hand-over evaluation: a fast subset of the paper's velocity protocols, all trials in one batched Newton env.
+
+- Pump Glide (``pump``): v_cmd = 0.10, 0.30, 0.50 m/s, 16 trials each by default; 3 s at zero, then the command,
+  20 s horizon (the paper's sweep protocol, ``eval/protocols.py: pump-sweep``); per command the completion rate
+  (trials that reach 20 s), tilt RMS [rad] and e_v = mean |v - v_cmd| of the filtered forward speed over the
+  moving part (after the 3 s hold).
+- Push Glide (``push``): v_cmd = 0.1, 0.3, 0.5 m/s, same trials and horizon; survival (trials that reach 20 s) and
+  e_v over the paper's stable window (8 s after the command onset, 11-20 s), tilt RMS as well. The paper's Push
+  table is a MuJoCo test; the hand-over runs Newton only (fast); ``evaluate.py --gait push`` is the full one.
+
+48 worlds x 1000 control steps; ``time_scale`` < 1 shortens every duration (CPU tests). The reductions are
+``eval/protocols.py``'s, so the numbers equal those of the full evaluation's rows for the same commands.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from newton_skate.eval.protocols import (
+    PUSH_STABLE_DELAY,
+    STABILISE_TIME,
+    ProtocolOptions,
+    _velocity_protocol,
+    speed_step_plan,
+)
+
+HANDOVER_COMMANDS = (0.10, 0.30, 0.50)
+"""Commanded forward speeds [m/s] of the hand-over evaluation, both gaits."""
+HANDOVER_TRIALS = 16
+
+
+def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "cpu", trials: int = HANDOVER_TRIALS,
+                        time_scale: float = 1.0, wheel_model: str = "slices:9", seed: int = 0,
+                        engine=None) -> dict:
+    """Run the hand-over protocol on ``policy`` (relay folder, ``state.pt`` or rsl-rl checkpoint; None: untrained).
+
+    Returns ``{"per_command": {"0.10": {"completion_rate", "tilt_rms_rad", "e_v", "mean_survival_s"}, ...},
+    "trials", "time_scale", "wall_s", "engine"}`` (``engine`` is the ``NewtonEngine`` itself, for the export).
+    """
+    from newton_skate.eval.newton_engine import NewtonEngine
+
+    if gait not in ("pump", "push"):
+        raise ValueError(f"unknown gait {gait!r}; choose pump or push")
+    if trials < 1:
+        raise ValueError(f"trials must be >= 1, got {trials}")
+    if not (math.isfinite(time_scale) and time_scale > 0):
+        raise ValueError(f"time_scale must be > 0, got {time_scale}")
+    start = time.perf_counter()
+    if engine is None:
+        engine = NewtonEngine(gait, checkpoint=None if policy is None else Path(policy), wheel_model=wheel_model,
+                              device=device, seed=seed, record_dir=None, progress=False)
+    options = ProtocolOptions(trials=trials, time_scale=time_scale, seed=seed, record_worlds=0)
+    plan = speed_step_plan(f"{gait}-handover", HANDOVER_COMMANDS, trials, options)
+    delay = STABILISE_TIME if gait == "pump" else STABILISE_TIME + PUSH_STABLE_DELAY
+    result = _velocity_protocol(engine, plan, HANDOVER_COMMANDS, trials, delay * time_scale, options)
+    per_command = {}
+    for key, stats in result["per_command"].items():
+        per_command[key] = {
+            "completion_rate": stats["completion_rate"],
+            "tilt_rms_rad": math.radians(stats["tilt_rms_deg"]),
+            "e_v": stats["e_v"],
+            "mean_survival_s": stats["duration"]["mean"],
+        }
+    return {"per_command": per_command, "trials": trials, "time_scale": time_scale, "horizon_s": plan.duration,
+            "wall_s": time.perf_counter() - start, "engine": engine}
+
+
+def evaluation_columns(gait: str, evaluation: dict) -> dict[str, float]:
+    """Flatten a hand-over evaluation into progress.csv columns (``pump``: completion; ``push``: survival)."""
+    first = "completion" if gait == "pump" else "survival"
+    row = {}
+    for key, stats in evaluation["per_command"].items():
+        row[f"eval_{first}_{key}"] = stats["completion_rate"]
+        row[f"eval_tilt_rms_rad_{key}"] = stats["tilt_rms_rad"]
+        row[f"eval_e_v_{key}"] = stats["e_v"]
+    row["eval_trials"] = evaluation["trials"]
+    row["eval_time_scale"] = evaluation["time_scale"]
+    row["eval_wall_s"] = evaluation["wall_s"]
+    return row
