@@ -280,13 +280,23 @@ def reset_joint_state_kernel(
     body_joint_dof: wp.array[wp.int32],
     wheel_coord: wp.array[wp.int32],
     wheel_dof: wp.array[wp.int32],
+    body_com: wp.array[wp.vec3],
+    trunk_body: int,
     coords_per_world: int,
     dofs_per_world: int,
+    bodies_per_world: int,
     # outputs
     joint_q: wp.array[float],
     joint_qd: wp.array[float],
     joint_target_q: wp.array[float],
 ):
+    """Write the masked worlds' reset state into Newton's joint coordinates.
+
+    ``root_lin_vel`` is the trunk-origin velocity and ``root_ang_vel`` the angular velocity, both world frame
+    (what ``gather_robot_state_kernel`` reads back). Newton 1.8's free-joint ``joint_qd`` is ``(v, omega)``,
+    linear first, with ``v`` the velocity of the child body's COM, both in the joint's parent frame, which for
+    our root joint is the world (``joint_X_p`` = identity, tests/sim/test_reset_state.py).
+    """
     world = wp.tid()
     if not world_mask[world]:
         return
@@ -298,8 +308,9 @@ def reset_joint_state_kernel(
         joint_q[q0 + i] = p[i]
     for i in range(4):
         joint_q[q0 + 3 + i] = r[i]
-    v = root_lin_vel[world]
     w = root_ang_vel[world]
+    # origin → COM velocity: v_com = v_origin + omega x (R com), with this world's (possibly randomized) COM
+    v = root_lin_vel[world] + wp.cross(w, wp.quat_rotate(r, body_com[world * bodies_per_world + trunk_body]))
     for i in range(3):
         joint_qd[qd0 + i] = v[i]
         joint_qd[qd0 + 3 + i] = w[i]
@@ -348,7 +359,9 @@ class SimBuffers:
         self.reset_root_pos = wp.zeros(w, dtype=wp.vec3, device=device)
         self.reset_root_quat = wp.zeros(w, dtype=wp.quat, device=device)
         self.reset_root_lin_vel = wp.zeros(w, dtype=wp.vec3, device=device)
+        """Trunk-origin velocity [m/s], world frame (``reset_joint_state_kernel`` turns it into Newton's)."""
         self.reset_root_ang_vel = wp.zeros(w, dtype=wp.vec3, device=device)
+        """Trunk angular velocity [rad/s], world frame."""
         self.reset_joint_pos = wp.zeros((w, NUM_BODY_JOINTS), dtype=float, device=device)
         self.reset_joint_vel = wp.zeros((w, NUM_BODY_JOINTS), dtype=float, device=device)
         self.reset_wheel_vel = wp.zeros((w, NUM_WHEELS), dtype=float, device=device)
@@ -486,6 +499,9 @@ class SkateSimulator:
     ) -> None:
         """Reset the worlds in ``world_mask`` [W] to the given full-size [W, ...] states (host arrays).
 
+        ``root_lin_vel`` is the trunk-origin velocity [m/s] and ``root_ang_vel`` [rad/s] the angular velocity, both
+        world frame: the values ``buffers.root_lin_vel_w`` / ``root_ang_vel_w`` read back.
+
         Convenience path for tests, the demo and evaluation; the env writes ``buffers.reset_*`` on the
         device and calls ``apply_reset()`` directly.
         """
@@ -537,8 +553,11 @@ class SkateSimulator:
                 self._body_joint_dof,
                 self._wheel_coord,
                 self._wheel_dof,
+                self.model.body_com,
+                lay.trunk_body,
                 lay.coords_per_world,
                 lay.dofs_per_world,
+                lay.bodies_per_world,
             ],
             outputs=[self.state_0.joint_q, self.state_0.joint_qd, self.control.joint_target_q],
             device=self.device,
