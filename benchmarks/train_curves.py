@@ -21,15 +21,22 @@ ANSI = re.compile(r"\x1b\[[0-9;]*m")
 ITERATION = re.compile(r"Learning iteration (\d+)/(\d+)")
 FIELD = re.compile(r"^\s*([A-Za-z_/ .()-]+?):\s+(-?[0-9.]+(?:e[-+]?\d+)?)s?\s*$")
 KEYS = {
-    "task reward": "Mean task_reward loss",
-    "r_amp": "Mean amp_reward loss",
-    "D(ref)": "Mean amp_d_ref loss",
-    "D(pi)": "Mean amp_d_pi loss",
+    "task reward": "Reward/task_per_step",
+    "r_amp": "AMP/style_reward_per_step",
+    "D(ref)": "AMP/D_ref",
+    "D(pi)": "AMP/D_policy",
     "episode length": "Mean episode length",
     "steps/s": "Steps per second",
     "total reward": "Mean reward",
 }
 """Summary name → rsl-rl's console label."""
+LEGACY_LABELS = {
+    "Mean task_reward loss": "Reward/task_per_step",
+    "Mean amp_reward loss": "AMP/style_reward_per_step",
+    "Mean amp_d_ref loss": "AMP/D_ref",
+    "Mean amp_d_pi loss": "AMP/D_policy",
+}
+"""Labels of logs written before the AMP statistics left rsl-rl's loss block → today's labels."""
 
 
 @dataclass(kw_only=True)
@@ -52,7 +59,8 @@ def parse_log(path: Path) -> list[dict[str, float]]:
         if match := ITERATION.search(line):
             rows.append({"iteration": float(match.group(1))})
         elif rows and (match := FIELD.match(line)):
-            rows[-1][match.group(1).strip()] = float(match.group(2))
+            label = match.group(1).strip()
+            rows[-1][LEGACY_LABELS.get(label, label)] = float(match.group(2))
     if not rows:
         raise ValueError(f"{path}: no 'Learning iteration' blocks (not an rsl-rl console log?)")
     return rows
