@@ -15,9 +15,11 @@ def mjcf(out: Path = Path("t1_skate.xml"), wheel_model: str = "slices:9") -> Non
         out: Output .xml path.
         wheel_model: slices:N, sphere, barrel or mesh.
     """
+    from newton_skate.cli import check_output_file, check_wheel_model
     from newton_skate.eval.mjcf import write_mjcf
 
-    print(f"wrote {write_mjcf(out, wheel_model)}")
+    out = check_output_file(out, flag="--out", suffixes=(".xml",))
+    print(f"wrote {write_mjcf(out, check_wheel_model(wheel_model))}")
 
 
 def report(metrics: Path, out_dir: Path | None = None) -> None:
@@ -27,13 +29,30 @@ def report(metrics: Path, out_dir: Path | None = None) -> None:
         metrics: An evaluation's metrics.json.
         out_dir: Where to write (default: the folder of ``metrics``).
     """
+    from newton_skate.cli import CliError, check_input_file
     from newton_skate.eval.report import write_outputs
 
-    if not metrics.is_file():
-        raise SystemExit(f"error: {metrics} does not exist")
-    written = write_outputs(json.loads(metrics.read_text()), out_dir or metrics.parent)
+    check_input_file(metrics, flag="metrics", suffixes=(".json",))
+    try:
+        results = json.loads(metrics.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise CliError(f"{metrics}: not valid JSON ({error}); pass an evaluation's metrics.json", exit_code=1) from None
+    if not isinstance(results, dict) or not {"meta", "engines"} <= set(results):
+        raise CliError(f"{metrics}: not an evaluation's metrics.json (no 'meta' and 'engines')", exit_code=1)
+    written = write_outputs(results, out_dir or metrics.parent)
     print(f"wrote {written['report']} and {len(written['figures'])} figures")
 
 
+def main(argv: list[str] | None = None) -> None:
+    """Dispatch the subcommands."""
+    from newton_skate.cli import VERBOSE_HELP
+
+    tyro.extras.subcommand_cli_from_dict({"mjcf": mjcf, "report": report}, args=argv,
+                                         prog="python -m newton_skate.eval",
+                                         description=f"MuJoCo model export and report redraw. {VERBOSE_HELP}")
+
+
 if __name__ == "__main__":
-    tyro.extras.subcommand_cli_from_dict({"mjcf": mjcf, "report": report})
+    from newton_skate.cli import run_main
+
+    run_main(main)

@@ -42,12 +42,21 @@ class BuildArgs:
     """GMR .pkl/.npz to import instead of synthesizing."""
     out: Path | None = None
     """Dataset path; default data/motions/{pump,push}_glide.npz."""
+    drop_joints: tuple[str, ...] = ()
+    """Joints of --source that are not T1 joints, to ignore."""
+    fill_missing: tuple[str, ...] = ()
+    """T1 joints that --source lacks, held at the default pose."""
     settings: ProcessSettings = field(default_factory=ProcessSettings)
 
 
 def run_build(args: BuildArgs) -> Path:
     """Build the dataset of ``args`` and print the report; return the path."""
-    path, _, text = build_dataset(args.gait, source=args.source, out=args.out, settings=args.settings)
+    from newton_skate.cli import check_input_file, check_output_file
+
+    check_input_file(args.source, flag="--source", suffixes=(".pkl", ".pickle", ".npz"))
+    check_output_file(args.out, flag="--out", suffixes=(".npz",))
+    path, _, text = build_dataset(args.gait, source=args.source, out=args.out, settings=args.settings,
+                                  drop_joints=args.drop_joints, fill_missing=args.fill_missing)
     print(text)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
     return path
@@ -60,12 +69,18 @@ def view(file: tyro.conf.Positional[Path], rrd: Path = Path("motion.rrd"), secon
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     """Dispatch the subcommands."""
-    result = tyro.extras.subcommand_cli_from_dict({"synth": synth, "import": import_, "build": BuildArgs, "view": view})
+    from newton_skate.cli import VERBOSE_HELP
+
+    result = tyro.extras.subcommand_cli_from_dict(
+        {"synth": synth, "import": import_, "build": BuildArgs, "view": view}, args=argv,
+        prog="python -m newton_skate.motion", description=f"Reference motions for AMP. {VERBOSE_HELP}")
     if isinstance(result, BuildArgs):
         run_build(result)
 
 
 if __name__ == "__main__":
-    main()
+    from newton_skate.cli import run_main
+
+    run_main(main)

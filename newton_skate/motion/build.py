@@ -96,13 +96,16 @@ def build_dataset(
     with_synth: bool = False,
     out: str | Path | None = None,
     settings: ProcessSettings | None = None,
+    drop_joints: tuple[str, ...] = (),
+    fill_missing: tuple[str, ...] = (),
 ) -> tuple[Path, dict, str]:
     """Build one gait's dataset from GMR file(s) ``source``, the synthesizer, or both (``with_synth``).
 
-    Every clip goes through the same ``process_clip`` and keeps its own segments. Return (path, report, text).
+    Every clip goes through the same ``process_clip`` and keeps its own segments; ``drop_joints`` /
+    ``fill_missing`` are passed to ``load_motion`` for every source. Return (path, report, text).
     """
     sources = [] if source is None else [source] if isinstance(source, str | Path) else list(source)
-    clips = [load_motion(s) for s in sources]
+    clips = [load_motion(s, drop_joints=drop_joints, fill_missing=fill_missing) for s in sources]
     if not sources or with_synth:
         clips = synthesized_clips(gait) + clips
     processed = [process_clip(clip, settings) for clip in clips]

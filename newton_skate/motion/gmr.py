@@ -96,11 +96,11 @@ def clip_from_gmr_dict(
     unknown = [n for n in names if n not in t1.JOINT_NAMES and n not in PASSIVE_JOINTS and n not in drop_joints]
     if unknown:
         raise MotionFormatError(f"{source}: unknown joint(s) {unknown}; T1 joints are {', '.join(t1.JOINT_NAMES)} "
-                                "(pass drop_joints=... to ignore extra joints)")
+                                "(pass --drop-joints NAME ..., or drop_joints=... in Python, to ignore extra joints)")
     absent = [n for n in t1.JOINT_NAMES if n not in names and n not in fill_missing]
     if absent:
-        raise MotionFormatError(f"{source}: missing T1 joint(s) {absent} (pass fill_missing=... to hold them at "
-                                "the default pose)")
+        raise MotionFormatError(f"{source}: missing T1 joint(s) {absent} (pass --fill-missing NAME ..., or "
+                                "fill_missing=... in Python, to hold them at the default pose)")
     default = t1.default_joint_pos()
     joint_pos = np.empty((num, len(t1.JOINT_NAMES)))
     for i, name in enumerate(t1.JOINT_NAMES):

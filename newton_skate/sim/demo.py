@@ -88,10 +88,12 @@ def run_glide(
     device: str | None = None,
     rrd: Path | None = None,
     record_worlds: int = 4,
+    progress: bool = False,
 ) -> GlideReport:
     """Push every world forward (world w at ``push_speed * (1 + 0.25 w)``) and let it glide in the PD crouch.
 
-    ``lateral_speed`` adds a sideways initial velocity [m/s] (the wheels must resist it by friction).
+    ``lateral_speed`` adds a sideways initial velocity [m/s] (the wheels must resist it by friction);
+    ``progress`` shows a progress bar with ETA. The recording is closed even if the glide is interrupted.
     """
     sim = SkateSimulator(SimConfig(num_worlds=worlds, wheel_model=wheel_model, device=device))
     radius = sim.cfg.skate.wheel_radius
@@ -120,25 +122,27 @@ def run_glide(
     wheel_bodies = np.arange(worlds)[:, None] * sim.layout.bodies_per_world + sim.layout.wheel_bodies[None, :]
     b = sim.buffers
     start = None
-    for step in range(steps):
-        if step == 1:
-            wp.synchronize_device(sim.device)
-            start = time.perf_counter()
-        sim.step()
-        series["pos"].append(b.root_pos_w.numpy().copy())
-        series["vel"].append(b.root_lin_vel_w.numpy().copy())
-        series["wheel"].append(b.wheel_vel.numpy().copy())
-        series["center"].append(_wheel_center_forward_velocity(sim, wheel_bodies))
-        series["contact"].append(b.wheel_contact.numpy().copy())
-        series["feet"].append(b.foot_pos_w.numpy().copy())
-        series["count"].append(b.contact_count.numpy().copy())
-        series["nonwheel"].append(b.nonwheel_contact.numpy().copy())
-        series["overflow"].append(sim.overflow_flags.numpy().copy())
+    try:
+        for step in _steps(steps, enabled=progress):
+            if step == 1:
+                wp.synchronize_device(sim.device)
+                start = time.perf_counter()
+            sim.step()
+            series["pos"].append(b.root_pos_w.numpy().copy())
+            series["vel"].append(b.root_lin_vel_w.numpy().copy())
+            series["wheel"].append(b.wheel_vel.numpy().copy())
+            series["center"].append(_wheel_center_forward_velocity(sim, wheel_bodies))
+            series["contact"].append(b.wheel_contact.numpy().copy())
+            series["feet"].append(b.foot_pos_w.numpy().copy())
+            series["count"].append(b.contact_count.numpy().copy())
+            series["nonwheel"].append(b.nonwheel_contact.numpy().copy())
+            series["overflow"].append(sim.overflow_flags.numpy().copy())
+            if recorder is not None:
+                _record(recorder, sim, step)
+    finally:
         if recorder is not None:
-            _record(recorder, sim, step)
+            recorder.close()
     elapsed = time.perf_counter() - start if start is not None else float("nan")
-    if recorder is not None:
-        recorder.close()
     return GlideReport(
         wheel_model=str(sim.wheel_model),
         control_dt=sim.cfg.control_dt,
@@ -155,6 +159,15 @@ def run_glide(
         steps_per_second=worlds * (steps - 1) / elapsed if steps > 1 else 0.0,
         extras={"nconmax": sim.nconmax, "njmax": sim.njmax},
     )
+
+
+def _steps(steps: int, *, enabled: bool):
+    """``range(steps)``, wrapped in a tqdm bar (rate and ETA) when ``enabled``."""
+    if not enabled:
+        return range(steps)
+    from tqdm import tqdm
+
+    return tqdm(range(steps), desc="glide", unit="step", leave=False)
 
 
 def _wheel_center_forward_velocity(sim: SkateSimulator, wheel_bodies: np.ndarray) -> np.ndarray:

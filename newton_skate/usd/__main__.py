@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import tyro
 
 from newton_skate import USD_DIR
+from newton_skate.cli import VERBOSE_HELP, CliError, run_main
 
 
 def author(out_dir: Path = USD_DIR) -> None:
     """Write usd/t1_skate.usda (every wheel model as a variant) and usd/wheel.stl from the facts tables."""
     from newton_skate.usd.author import author as write_asset
 
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CliError(f"--out-dir {out_dir} is a file, not a folder")
     for path in write_asset(out_dir):
         print(f"wrote {path}")
 
@@ -30,11 +32,17 @@ def inspect(path: Path = USD_DIR / "t1_skate.usda", variant: str | None = None, 
 
     try:
         report = inspect_asset(path, variant, load=load)
-    except (AssetError, ValueError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        raise SystemExit(1) from error
+    except AssetError as error:
+        raise CliError(str(error), exit_code=1) from None
     print(report.format())
 
 
+def main(argv: list[str] | None = None) -> None:
+    """Dispatch the subcommands."""
+    tyro.extras.subcommand_cli_from_dict({"author": author, "inspect": inspect}, args=argv,
+                                         prog="python -m newton_skate.usd",
+                                         description=f"The T1-on-skates USD asset. {VERBOSE_HELP}")
+
+
 if __name__ == "__main__":
-    tyro.extras.subcommand_cli_from_dict({"author": author, "inspect": inspect})
+    run_main(main)
