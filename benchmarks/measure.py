@@ -61,6 +61,59 @@ class BenchmarkSettings:
     """Seed of the env, the random actions and torch (network initialisation)."""
     mixed_precision: bool = False
     """bf16 autocast in the PPO and discriminator updates (``PPOCfg.use_mixed_precision``)."""
+    # --- simulator options (None: the SimConfig default); recorded in the row's ``options`` column
+    solver_iterations: int | None = None
+    """MuJoCo solver iterations (SimConfig default 10)."""
+    ls_iterations: int | None = None
+    """Line-search iterations (SimConfig default 20)."""
+    cone: str | None = None
+    """``pyramidal`` (default) or ``elliptic``."""
+    solver: str | None = None
+    """``newton`` (default) or ``cg``."""
+    tolerance: float | None = None
+    """Solver tolerance (MuJoCo default 1e-8); larger ends the solve earlier."""
+    ls_tolerance: float | None = None
+    """Line-search tolerance (MuJoCo default 0.01)."""
+    warm_start: bool | None = None
+    """False disables MuJoCo's warm start."""
+    nconmax: int | None = None
+    """Contacts per world (default: ``contact_capacity`` of the wheel model)."""
+    njmax: int | None = None
+    """Constraint rows per world (default: 5 × nconmax + joint limits)."""
+    # --- learner options (None: the gait's runner config)
+    num_learning_epochs: int | None = None
+    """PPO epochs per iteration (runner config 5)."""
+    num_mini_batches: int | None = None
+    """PPO mini-batches per epoch (runner config 4)."""
+    disc_learning_epochs: int | None = None
+    """Discriminator epochs per iteration (None: PPO's)."""
+    disc_mini_batches: int | None = None
+    """Discriminator mini-batches per epoch (None: PPO's); D's batch is ``worlds × steps / disc_mini_batches``."""
+    fused_adam: bool = False
+    """Rebuild PPO's and D's Adam optimizers with ``fused=True`` (CUDA only)."""
+    torch_compile_mode: str | None = None
+    """rsl-rl's ``torch_compile_mode`` for actor and critic (e.g. ``reduce-overhead``); None: off."""
+    label: str | None = None
+    """Text of the CSV's ``options`` column; None: built from the options that differ from their defaults."""
+
+    def sim_overrides(self) -> dict:
+        """SimConfig fields set by this run's flags."""
+        names = ("solver_iterations", "ls_iterations", "cone", "solver", "tolerance", "ls_tolerance", "warm_start",
+                 "nconmax", "njmax")
+        return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
+
+    def options_label(self) -> str:
+        """``name=value`` of every non-default simulator and learner option, space-separated ('' for defaults)."""
+        if self.label is not None:
+            return self.label
+        learner = {n: getattr(self, n) for n in ("num_learning_epochs", "num_mini_batches", "disc_learning_epochs",
+                                                  "disc_mini_batches", "torch_compile_mode")
+                   if getattr(self, n) is not None}
+        if self.fused_adam:
+            learner["fused_adam"] = True
+        if self.mixed_precision:
+            learner["mixed_precision"] = True
+        return " ".join(f"{k}={v}" for k, v in {**self.sim_overrides(), **learner}.items())
 
 
 @dataclass(kw_only=True)
@@ -108,6 +161,18 @@ class BenchmarkRow:
     """1 when the env step ran as a captured CUDA graph."""
     mixed_precision: int = 0
     """1 when the updates ran under bf16 autocast."""
+    kind: str = "env"
+    """``env`` (our environment), ``bare`` (our robot's physics only) or ``humanoid`` (MuJoCo Warp's model)."""
+    options: str = ""
+    """Non-default simulator / learner options of this row ('' = the defaults)."""
+    rollout_us_per_sample: float = NAN
+    """Rollout (policy + env step + AMP bookkeeping) time per env step of one world [µs]."""
+    ppo_update_us_per_sample: float = NAN
+    """PPO update time (normalizer and discriminator excluded) per collected sample [µs]."""
+    disc_update_us_per_sample: float = NAN
+    """Discriminator update time per collected sample [µs]."""
+    overflow_worlds: float = NAN
+    """Worlds whose solver buffers overflowed in the stats steps (0 expected)."""
 
 
 COLUMNS = tuple(f.name for f in dataclasses.fields(BenchmarkRow))
@@ -158,16 +223,40 @@ def slice_count(wheel_model: str) -> float:
     return float(model.slices) if model.kind is WheelModelKind.SLICES else NAN
 
 
-def measure_config(wheel_model: str, num_worlds: int, settings: BenchmarkSettings, *, tag: str) -> BenchmarkRow:
-    """Measure one configuration; an out-of-memory or any other failure is recorded in ``status``, not raised."""
+def new_row(wheel_model: str, num_worlds: int, settings: BenchmarkSettings, *, tag: str, kind: str = "env"
+            ) -> BenchmarkRow:
+    """An unmeasured row for one configuration (device, date, options filled in)."""
     device = resolve_device(settings.device)
-    row = BenchmarkRow(
+    return BenchmarkRow(
         tag=tag, device_name=device_name(device), date=f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d}",
-        wheel_model=wheel_model, slices=slice_count(wheel_model), num_worlds=num_worlds,
+        wheel_model=wheel_model, slices=slice_count(wheel_model), num_worlds=num_worlds, kind=kind,
+        cuda_graph=int(wp.get_device(device).is_cuda and settings.cuda_graph),
+        mixed_precision=int(settings.mixed_precision), options=settings.options_label(),
     )
+
+
+def measure_config(wheel_model: str, num_worlds: int, settings: BenchmarkSettings, *, tag: str,
+                   bare_row: BenchmarkRow | None = None) -> BenchmarkRow:
+    """Measure one configuration; an out-of-memory or any other failure is recorded in ``status``, not raised.
+
+    With ``bare_row`` (a ``kind="bare"`` row), the env's own simulator is also timed without the env (bare physics,
+    ``benchmarks/ceiling.py``) right after the env-only steps, its worlds first reset to the standing crouch: the
+    same model, solver and buffers, no second build."""
+    row = new_row(wheel_model, num_worlds, settings, tag=tag)
+    device = resolve_device(settings.device)
+    measured = guarded_measurement(
+        row, device, lambda holder: _measure_into(row, holder, wheel_model, num_worlds, settings, device, bare_row))
+    if bare_row is not None and bare_row.status == "ok" and not is_finite_rate(bare_row.env_steps_per_s):
+        bare_row.status = "skipped: env failed before the bare-physics timing" if row.status != "ok" else "ok"
+    return measured
+
+
+def guarded_measurement(row: BenchmarkRow, device: str, measure) -> BenchmarkRow:
+    """Run ``measure(holder)`` on the shared stream, add memory columns, record any failure in ``row.status``.
+
+    ``measure`` keeps what it builds in the dict ``holder`` (an env under ``"env"`` is closed), so it is freed
+    before the next configuration even when the measurement fails."""
     is_cuda = wp.get_device(device).is_cuda
-    row.cuda_graph = int(is_cuda and settings.cuda_graph)
-    row.mixed_precision = int(settings.mixed_precision)
     if is_cuda:
         torch.cuda.empty_cache()
         torch.cuda.reset_peak_memory_stats(device)
@@ -175,7 +264,7 @@ def measure_config(wheel_model: str, num_worlds: int, settings: BenchmarkSetting
     holder: dict = {}
     try:
         with shared_stream(device):
-            _measure_into(row, holder, wheel_model, num_worlds, settings, device)
+            measure(holder)
         if is_cuda:
             row.torch_peak_mem_gib = torch.cuda.max_memory_allocated(device) / GIB
             row.warp_mem_gib = (_warp_mem_used(device) - warp_baseline) / GIB
@@ -197,7 +286,7 @@ def measure_config(wheel_model: str, num_worlds: int, settings: BenchmarkSetting
 
 
 def _measure_into(row: BenchmarkRow, holder: dict, wheel_model: str, num_worlds: int,
-                  settings: BenchmarkSettings, device: str) -> None:
+                  settings: BenchmarkSettings, device: str, bare_row: BenchmarkRow | None = None) -> None:
     """Build the env, time env-only steps, sample contacts, then time training; fill ``row`` as it goes."""
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset, default_dataset_path
@@ -207,7 +296,7 @@ def _measure_into(row: BenchmarkRow, holder: dict, wheel_model: str, num_worlds:
     start = time.perf_counter()
     motion = MotionDataset(default_dataset_path(settings.gait), device=device, seed=settings.seed)
     sim_cfg = SimConfig(num_worlds=num_worlds, wheel_model=wheel_model, device=device,
-                        use_cuda_graph=settings.cuda_graph)
+                        use_cuda_graph=settings.cuda_graph, **settings.sim_overrides())
     env = SkateEnv(GAITS[settings.gait](), num_envs=num_worlds, device=device, seed=settings.seed, motion=motion,
                    sim_cfg=sim_cfg)
     holder["env"] = env
@@ -219,6 +308,15 @@ def _measure_into(row: BenchmarkRow, holder: dict, wheel_model: str, num_worlds:
     row.env_steps = settings.env_steps
     row.env_steps_per_s = time_env_steps(env, actions, steps=settings.env_steps, warmup=settings.warmup)
     _contact_stats_into(row, env, actions, steps=settings.stats_steps)
+    if bare_row is not None:
+        from benchmarks.ceiling import time_bare_into
+
+        env.sim._set_initial_state()  # every world back to the standing crouch, PD targets held there
+        try:
+            time_bare_into(bare_row, env.sim, settings)
+        except Exception as error:  # noqa: BLE001 -- the env row goes on to training
+            bare_row.status = failure_status(error)
+        env.reset()
 
     if settings.train_iterations > 0:
         runner = make_runner(env, motion, settings)
@@ -234,6 +332,10 @@ def _measure_into(row: BenchmarkRow, holder: dict, wheel_model: str, num_worlds:
         row.train_update_s = update_timer.seconds / settings.train_iterations
         row.train_disc_update_s = disc_timer.seconds / settings.train_iterations
         row.train_env_steps_per_s = num_worlds * row.num_steps_per_env * settings.train_iterations / seconds
+        samples = num_worlds * row.num_steps_per_env
+        row.rollout_us_per_sample = 1e6 * (row.train_iteration_s - row.train_update_s) / samples
+        row.ppo_update_us_per_sample = 1e6 * (row.train_update_s - row.train_disc_update_s) / samples
+        row.disc_update_us_per_sample = 1e6 * row.train_disc_update_s / samples
 
 
 def _random_actions(env, *, count: int, seed: int) -> torch.Tensor:
@@ -268,14 +370,18 @@ def _contact_stats_into(row: BenchmarkRow, env, actions: torch.Tensor, *, steps:
     nefc = wp.to_torch(env.sim.solver.mjw_data.nefc)[: env.num_envs]  # rows per world (last substep)
     sums = torch.zeros(2, dtype=torch.float64, device=env.device)
     maxima = torch.zeros(2, dtype=torch.int64, device=env.device)
+    flags = wp.to_torch(env.sim.overflow_flags)
+    overflowed = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
     for i in range(steps):
         env.step(actions[i % len(actions)])
+        overflowed |= flags != 0
         sample = torch.stack([contacts.to(torch.int64), nefc.to(torch.int64)])  # [2, W]
         sums += sample.sum(dim=1)
         maxima = torch.maximum(maxima, sample.amax(dim=1))
     means = (sums / (steps * env.num_envs)).tolist()
     row.contacts_mean, row.constraint_rows_mean = means
     row.contacts_max, row.constraint_rows_max = (float(v) for v in maxima.tolist())
+    row.overflow_worlds = float(overflowed.sum().item())
 
 
 def make_runner(env, motion, settings: BenchmarkSettings):
@@ -288,11 +394,41 @@ def make_runner(env, motion, settings: BenchmarkSettings):
     if settings.num_steps_per_env is not None:
         cfg.num_steps_per_env = settings.num_steps_per_env
     cfg.ppo.use_mixed_precision = settings.mixed_precision
+    learner_fields = {  # flag → (config block, field)
+        "num_learning_epochs": (cfg.ppo, "num_learning_epochs"),
+        "num_mini_batches": (cfg.ppo, "num_mini_batches"),
+        "disc_learning_epochs": (cfg.amp, "num_learning_epochs"),
+        "disc_mini_batches": (cfg.amp, "num_mini_batches"),
+    }
+    for flag, (block, name) in learner_fields.items():
+        value = getattr(settings, flag)
+        if value is not None:
+            if value < 1:
+                raise ValueError(f"--{flag.replace('_', '-')} must be >= 1, got {value}")
+            setattr(block, name, value)
+    if settings.torch_compile_mode is not None:
+        cfg.torch_compile_mode = settings.torch_compile_mode
     torch.manual_seed(settings.seed)
     with contextlib.redirect_stdout(io.StringIO()):  # model summaries
         runner = OnPolicyRunner(env, build_train_cfg(cfg), log_dir=None, device=env.device)
     runner.alg.set_motion_reference(motion)
+    if settings.fused_adam:
+        use_fused_adam(runner.alg)
     return runner
+
+
+def use_fused_adam(alg) -> None:
+    """Rebuild the PPO and discriminator Adam optimizers with ``fused=True`` (same groups, settings and state)."""
+    if not str(alg.device).startswith("cuda"):
+        raise ValueError("--fused-adam needs a CUDA device (torch's fused Adam has no CPU kernel here)")
+    for name in ("optimizer", "discriminator_optimizer"):
+        old = getattr(alg, name)
+        if not isinstance(old, torch.optim.Adam):
+            raise ValueError(f"--fused-adam: alg.{name} is {type(old).__name__}, not Adam")
+        groups = [{k: v for k, v in g.items() if k not in ("foreach", "fused")} for g in old.param_groups]
+        new = type(old)(groups, fused=True)
+        new.load_state_dict(old.state_dict())
+        setattr(alg, name, new)
 
 
 class SyncTimer:

@@ -1,0 +1,169 @@
+"""Soak check: many env steps with random actions; the learner sees only finite values, nothing overflows.
+
+    python -m benchmarks.soak                                       # 100,000 steps × 4096 worlds (GPU)
+    python -m benchmarks.soak --steps 3000 --max-minutes 1.5         # a short one (the GPU suite's)
+    python -m benchmarks.soak --device cpu --worlds 4 --steps 20     # CPU smoke
+
+Checks, accumulated on the device every step (no host sync inside the loop, except every ``--sync-every`` steps
+for the time budget):
+- every value the learner reads is finite: policy / critic / AMP observations, rewards, the terminal AMP
+  windows and the per-step log values;
+- no world overflows a solver buffer (``sim.overflow_flags``: contacts, constraint rows, broad/narrow phase);
+- resets keep every world alive: no world terminates on the first step after a reset ``--max-restart-streak``
+  times in a row (a reset state that cannot stand), and done flags are 0/1.
+Reported: steps and env-steps/s, resets by termination reason, among them worlds reset for non-finite physics
+(``NON_FINITE``: the env catches NaN/inf state and restarts the world), the longest restart streak.
+Writes ``<out-dir>/<tag>_soak.json``; exits 1 when a check fails.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+import tyro
+import warp as wp
+
+from benchmarks.measure import _random_actions, default_tag, resolve_device, shared_stream, synchronize
+
+
+@dataclass(kw_only=True)
+class SoakArgs:
+    """Random-action soak of the training env."""
+
+    worlds: int = 4096
+    steps: int = 100_000
+    """Control steps (each steps every world once)."""
+    max_minutes: float | None = None
+    """Stop early after this many minutes (the report says how many steps ran)."""
+    wheel_model: str = "slices:9"
+    gait: str = "pump"
+    device: str | None = None
+    seed: int = 0
+    max_restart_streak: int = 3
+    """Fail when a world terminates on the first step after a reset this many times in a row."""
+    sync_every: int = 500
+    """Steps between host checks of the time budget."""
+    out_dir: Path = Path("benchmarks/results")
+    tag: str | None = None
+    """File-name prefix; None: ``<device name>_<UTC date>``."""
+
+
+def _nonfinite(tensor: torch.Tensor) -> torch.Tensor:
+    return (~torch.isfinite(tensor)).sum()
+
+
+def run_soak(args: SoakArgs) -> dict:
+    """Step the env with random actions, accumulate the checks on the device; return (and write) the report."""
+    from newton_skate.kernels.terminations import TerminationReason
+
+    from newton_skate.env.skate_env import TERMINATION_NAMES, SkateEnv
+    from newton_skate.motion.dataset import MotionDataset, default_dataset_path
+    from newton_skate.sim.simulator import SimConfig
+    from newton_skate.tasks import GAITS
+
+    if args.worlds < 1 or args.steps < 1:
+        raise ValueError(f"--worlds and --steps must be >= 1, got {args.worlds} and {args.steps}")
+    device = resolve_device(args.device)
+    with shared_stream(device):
+        motion = MotionDataset(default_dataset_path(args.gait), device=device, seed=args.seed)
+        env = SkateEnv(GAITS[args.gait](), num_envs=args.worlds, device=device, seed=args.seed, motion=motion,
+                       sim_cfg=SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=device))
+        actions = _random_actions(env, count=16, seed=args.seed)
+        dev = env.device
+        num_reasons = max(TERMINATION_NAMES) + 1
+        nonfinite = torch.zeros(6, dtype=torch.int64, device=dev)
+        """policy, critic, amp, reward, terminal amp, log values."""
+        resets_by_reason = torch.zeros(num_reasons, dtype=torch.int64, device=dev)
+        bad_done = torch.zeros((), dtype=torch.int64, device=dev)
+        overflowed = torch.zeros(args.worlds, dtype=torch.bool, device=dev)
+        steps_since_reset = torch.zeros(args.worlds, dtype=torch.int64, device=dev)
+        streak = torch.zeros(args.worlds, dtype=torch.int64, device=dev)
+        max_streak = torch.zeros((), dtype=torch.int64, device=dev)
+        flags = wp.to_torch(env.sim.overflow_flags)
+        reason = env.buf.reason_t
+        env.step(actions[0])  # graph capture / kernel load, untimed and unchecked
+        synchronize(device)
+        start = time.perf_counter()
+        steps_done = 0
+        for step in range(args.steps):
+            obs, reward, done, extras = env.step(actions[step % len(actions)])
+            log_values = torch.stack(list(extras["log"].values())) if extras["log"] else reward[:0]
+            nonfinite += torch.stack([_nonfinite(obs["policy"]), _nonfinite(obs["critic"]), _nonfinite(obs["amp"]),
+                                      _nonfinite(reward), _nonfinite(extras["terminal_amp_obs"]),
+                                      _nonfinite(log_values)])
+            bad_done += ((done != 0) & (done != 1)).sum()
+            overflowed |= flags != 0
+            is_done = done != 0
+            resets_by_reason += torch.bincount(reason.to(torch.int64)[is_done], minlength=num_reasons)[:num_reasons]
+            steps_since_reset += 1
+            # a world that ends its episode on the very step after a reset (time-outs excepted) restarts badly
+            immediate = is_done & (steps_since_reset <= 1) & (reason != int(TerminationReason.TIME_OUT))
+            streak = torch.where(immediate, streak + 1, torch.where(is_done, torch.zeros_like(streak), streak))
+            max_streak = torch.maximum(max_streak, streak.max())
+            steps_since_reset = torch.where(is_done, torch.zeros_like(steps_since_reset), steps_since_reset)
+            steps_done = step + 1
+            if args.max_minutes is not None and steps_done % args.sync_every == 0:
+                synchronize(device)
+                if (time.perf_counter() - start) / 60.0 > args.max_minutes:
+                    break
+        synchronize(device)
+        seconds = time.perf_counter() - start
+
+    counts = nonfinite.tolist()
+    by_reason = {TERMINATION_NAMES[code]: int(n) for code, n in enumerate(resets_by_reason.tolist())
+                 if code in TERMINATION_NAMES}
+    report = {
+        "device": device, "worlds": args.worlds, "wheel_model": args.wheel_model, "gait": args.gait,
+        "steps_requested": args.steps, "steps": steps_done, "seconds": seconds,
+        "env_steps_per_s": args.worlds * steps_done / seconds,
+        "nonfinite_values": dict(zip(("policy_obs", "critic_obs", "amp_obs", "reward", "terminal_amp_obs",
+                                      "log_values"), counts, strict=True)),
+        "overflow_worlds": int(overflowed.sum().item()),
+        "resets_by_reason": by_reason,
+        "worlds_reset_for_nonfinite_physics": by_reason.get("non_finite", 0),
+        "max_restart_streak": int(max_streak.item()),
+        "invalid_done_values": int(bad_done.item()),
+    }
+    failures = [f"{sum(counts)} non-finite values reached the learner ({report['nonfinite_values']})"] * (
+        sum(counts) > 0)
+    if report["overflow_worlds"]:
+        failures.append(f"{report['overflow_worlds']} world(s) overflowed a solver buffer")
+    if report["max_restart_streak"] >= args.max_restart_streak:
+        failures.append(f"a world terminated right after {report['max_restart_streak']} consecutive resets")
+    if report["invalid_done_values"]:
+        failures.append(f"{report['invalid_done_values']} done values not 0/1")
+    report["failures"] = failures
+    report["passed"] = not failures
+    tag = args.tag or default_tag(device)
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    path = args.out_dir / f"{tag}_soak.json"
+    path.write_text(json.dumps(report, indent=2))
+    report["path"] = str(path)
+    env.close()
+    return report
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse flags, soak, print the report; exit 1 when a check failed."""
+    wp.config.log_level = logging.WARNING
+    report = run_soak(tyro.cli(SoakArgs, args=argv))
+    print(f"soak {report['wheel_model']} × {report['worlds']} worlds, {report['steps']}/{report['steps_requested']} "
+          f"steps in {report['seconds']:.1f} s ({report['env_steps_per_s']:,.0f} env-steps/s) on {report['device']}")
+    print(f"  resets by reason: {report['resets_by_reason']}")
+    print(f"  worlds reset for non-finite physics: {report['worlds_reset_for_nonfinite_physics']}, "
+          f"overflow worlds: {report['overflow_worlds']}, longest restart streak: {report['max_restart_streak']}")
+    print(f"  non-finite values reaching the learner: {report['nonfinite_values']}")
+    print("PASS" if report["passed"] else "FAIL: " + "; ".join(report["failures"]))
+    print(f"JSON: {report['path']}")
+    if not report["passed"]:
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
