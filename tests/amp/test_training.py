@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import torch
 
 from newton_skate.amp.runner import CheckpointMismatchError
 from newton_skate.amp.training import TrainArgs, build_run, run_train
+from newton_skate.tasks.pump_glide import pump_glide_cfg
 
 
 def tiny_args(tmp_path: Path, gait: str, **overrides) -> TrainArgs:
@@ -101,3 +103,25 @@ def test_clear_errors_for_bad_input(tmp_path):
         build_run(tiny_args(tmp_path, "pump", max_minutes=0.0))
     with pytest.raises(ValueError, match="unknown gait 'walk'"):
         build_run(tiny_args(tmp_path, "walk"))
+
+
+@pytest.mark.slow
+def test_training_takes_the_amp_constants_from_the_gait_config(tmp_path, monkeypatch):
+    import newton_skate.tasks
+
+    def changed_pump_cfg(**kwargs):
+        cfg = pump_glide_cfg(**kwargs)
+        cfg.amp = dataclasses.replace(cfg.amp, amp_reward_weight=0.3, task_reward_weight=0.7, c_amp=1.5, eta=0.25,
+                                      lambda_gp=3.0)
+        return cfg
+
+    monkeypatch.setitem(newton_skate.tasks.GAITS, "pump", changed_pump_cfg)
+    env, runner, _, log_dir, _ = build_run(tiny_args(tmp_path, "pump", num_envs=2))
+    alg = runner.alg
+    assert (alg.discriminator.eta, alg.discriminator.lambda_gp, alg.discriminator.c_amp) == (0.25, 3.0, 1.5)
+    assert (alg.amp_cfg.amp_reward_weight, alg.amp_cfg.task_reward_weight) == (0.3, 0.7)
+    z = torch.randn(3, alg.discriminator.input_dim)
+    with torch.no_grad():
+        torch.testing.assert_close(alg.discriminator.reward(z), 1.5 * (1.0 + torch.tanh(0.25 * alg.discriminator(z))))
+    learner = json.loads((log_dir / "config.json").read_text())["learner"]["algorithm"]["amp_cfg"]
+    assert (learner["c_amp"], learner["eta"], learner["lambda_gp"]) == (1.5, 0.25, 3.0)
