@@ -45,7 +45,8 @@ if [ "$pack" = flat ] && [ ${#gaits[@]} -gt 1 ]; then
   echo "gpu_relay.sh: --pack flat returns 5 files per gait; with 2 gaits use --pack tar (8 files at most)" >&2; exit 2
 fi
 mkdir -p "$out" "$cache"
-export WARP_CACHE_PATH="$repo/$cache" PYTHONUNBUFFERED=1
+cache="$(cd "$cache" && pwd)"  # absolute: Warp resolves WARP_CACHE_PATH from its own working directory
+export WARP_CACHE_PATH="$cache" PYTHONUNBUFFERED=1
 t_start=$(date +%s)
 stamp() { echo "[gpu_relay $(date -u +%H:%M:%S) +$(( $(date +%s) - t_start ))s] $*"; }
 

@@ -36,7 +36,8 @@ STATS_ITERATIONS = 10
 """Training numbers in progress.csv are means over this many last iterations of the chunk."""
 PROGRESS_COLUMNS = (
     "date_utc", "gait", "gpu", "relay_id", "hand_over", "run", "iterations", "total_env_steps", "gpu_minutes",
-    "chunk_iterations", "chunk_env_steps", "chunk_gpu_minutes", "num_envs", "env_steps_per_s", "sim_step_counter",
+    "chunk_iterations", "chunk_env_steps", "chunk_gpu_minutes", "chunk_startup_s", "num_envs", "env_steps_per_s",
+    "sim_step_counter",
     "mean_episode_length_s", "mean_task_reward", "mean_style_reward", "d_ref_minus_d_pi", "style_share",
     "action_std", "learning_rate",
 )
@@ -224,6 +225,7 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
         "chunk_env_steps": chunk_env_steps,
         "chunk_gpu_minutes": float(gpu_minutes),
         "num_envs": config.get("num_envs"),
+        "chunk_startup_s": chunk.get("startup_s", math.nan),
         "sim_step_counter": state["sim_step_counter"],
     }
     row.update(training_columns(iterations, contract["control_dt"]))
@@ -290,6 +292,7 @@ def start_chunk(log_dir: str | Path, runner, env, resumed: dict | None) -> dict:
         "device": str(env.device),
         "gpu": gpu_name(str(env.device)),
         "num_envs": int(env.num_envs),
+        "startup_s": process_wall_s(),
     }
     _write_json(Path(log_dir) / CHUNK_FILENAME, chunk)
     return chunk

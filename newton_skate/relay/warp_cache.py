@@ -2,11 +2,13 @@
 
 A fresh GPU machine compiles every Warp module again (~3 minutes for the skating env on an H100). Warp looks for
 compiled modules in ``warp.config.kernel_cache_dir``, which must be set before ``wp.init()``; Warp 1.19 also reads
-the ``WARP_CACHE_PATH`` environment variable (``warp/_src/build.py: init_kernel_cache``), which is what the GPU
-relay script sets (``WARP_CACHE_PATH=<repo>/.warp_cache``, a git-ignored folder). A module is loaded from the
-cache when its binary (``.cubin``/``.ptx``/``.o``) and ``.meta`` exist in ``<cache>/<module id>/``; the generated
-sources (``.cu``/``.cpp``) are not needed, so ``pack`` leaves them out by default. Module ids hash the kernel
-source, options and Warp version, so a cache from another code version is simply not hit (no wrong binaries).
+the ``WARP_CACHE_PATH`` environment variable (``warp/_src/build.py: init_kernel_cache``) as a *base* folder and
+uses ``$WARP_CACHE_PATH/<warp version>/`` (since Warp 1.13). The GPU relay script sets
+``WARP_CACHE_PATH=<repo>/.warp_cache`` (git-ignored), so the cache is ``.warp_cache/1.19.0/``. A module is
+loaded from the cache when its binary (``.cubin``/``.ptx``/``.o``) and ``.meta`` exist in
+``<cache>/<module id>/``; the generated sources (``.cu``/``.cpp``) are not needed, so ``pack`` leaves them out
+by default. Module ids hash the kernel source, options and Warp version, so a cache from another code version
+is simply not hit (no wrong binaries).
 
 ``pack(cache_dir, out_dir)`` writes ``warp_cache.tgz.part00``, ``part01``, ... (each <= ``PART_BYTES``);
 ``unpack(parts_dir, cache_dir)`` concatenates and extracts them.
