@@ -225,21 +225,26 @@ def check_checkpoint(path: Path, contract: dict) -> None:
 def _log_code_state_of_checkouts_only(logger) -> None:
     """Point rsl-rl's code-state hook (``<log_dir>/git/<repo>.diff``) at the newton-skate checkout.
 
-    rsl-rl logs the git diff of ``rsl_rl.__file__``, which is a pip install here: it printed "Could not find git
-    repository" and left an empty ``git/`` folder per run. Keep only paths inside a git checkout (this repository
-    when it is one); with none, skip the hook so no empty folder is made.
+    rsl-rl logs the git diff of the repository around ``rsl_rl.__file__``, a pip install: that printed "Could not
+    find git repository" and left an empty ``git/`` folder per run, or, with Python itself inside a git checkout
+    (pyenv), logged that unrelated repository. Keep only paths that a git checkout tracks (this repository when
+    it is one); with none, skip the hook so no empty folder is made.
     """
-    import git
+    import newton_skate
 
-    from newton_skate import REPO_ROOT
-
-    checkouts = []
-    for path in (str(REPO_ROOT), *logger.git_status_repos):
-        try:
-            git.Repo(path, search_parent_directories=True)
-        except Exception:  # not a checkout (InvalidGitRepositoryError, NoSuchPathError, git missing)
-            continue
-        checkouts.append(path)
+    checkouts = [path for path in (str(newton_skate.REPO_ROOT), *logger.git_status_repos) if _tracked_by_git(path)]
     logger.git_status_repos = checkouts
     if not checkouts:
         logger._store_code_state = list  # rsl-rl's hook returns the files to upload: none
+
+
+def _tracked_by_git(path: str) -> bool:
+    """True if ``path`` (a file or folder) is tracked by the git checkout around it."""
+    import git
+
+    try:
+        repo = git.Repo(path, search_parent_directories=True)
+        repo.git.ls_files("--error-unmatch", path)
+    except Exception:  # no checkout, untracked (a pip install inside one), or no git executable
+        return False
+    return True

@@ -1,0 +1,184 @@
+"""Every command answers a user's mistake with one ``error:`` line, a non-zero exit and no traceback, before it
+builds an environment, and leaves no folder behind (newton_skate/cli.py and the entry points that use it).
+
+All command lines run through their real ``__main__`` code in one fresh interpreter (tests/cli/driver.py), so
+torch and Warp are imported once for the whole table.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from newton_skate import MOTION_DIR
+from newton_skate.robot import t1
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DRIVER = Path(__file__).with_name("driver.py")
+HAS_CUDA = torch.cuda.is_available()
+
+
+def _checkpoint(path: Path, gait: str) -> Path:
+    """A file in the layout rsl-rl's ``save`` writes (as much of it as the command-line check reads)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"actor_state_dict": {}, "iter": 0, "infos": {"newton_skate": {"gait": gait}}}, path)
+    return path
+
+
+def _clip(path: Path, *, rename: dict[str, str] | None = None, drop: tuple[str, ...] = ()) -> Path:
+    """A 2 s GMR-format clip (.npz) cut from the committed Pump dataset, with joints renamed or dropped."""
+    with np.load(MOTION_DIR / "pump_glide.npz") as data:
+        frames = slice(0, 100)
+        names = [n for n in t1.JOINT_NAMES if n not in drop]
+        columns = [t1.JOINT_NAMES.index(n) for n in names]
+        np.savez(path, fps=np.array(50.0), root_pos=data["root_pos"][frames], root_rot=data["root_quat_xyzw"][frames],
+                 dof_pos=data["joint_pos"][frames][:, columns],
+                 joint_names=np.array([(rename or {}).get(n, n) for n in names]))
+    return path
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory) -> dict[str, Path]:
+    """Broken and mismatched inputs of the kinds a new user passes."""
+    root = tmp_path_factory.mktemp("inputs")
+    corrupt = root / "corrupt.pt"
+    corrupt.write_bytes(b"\x80\x02definitely not a checkpoint" * 10)
+    whole = _checkpoint(root / "whole.pt", "pump")
+    truncated = root / "truncated.pt"
+    truncated.write_bytes(whole.read_bytes()[: whole.stat().st_size // 2])
+    push_run = root / "logs" / "push" / "run"
+    for iteration in (5, 10, 2):
+        _checkpoint(push_run / f"model_{iteration}.pt", "push")
+    empty = root / "empty_run"
+    empty.mkdir()
+    return {
+        "root": root, "corrupt": corrupt, "truncated": truncated, "push_run": push_run, "empty": empty,
+        "missing": root / "no_such_model.pt",
+        "wrong_joint": _clip(root / "wrong_joint.npz", rename={"Waist": "Waist_Yaw"}),
+        "push_dataset": MOTION_DIR / "push_glide.npz",
+        "out": root / "out",  # every command writes under here; it must stay absent
+    }
+
+
+def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
+    """name → (script or module, arguments, text the error line must contain)."""
+    out = str(p["out"])
+    train = ["--gait", "pump", "--log-root", out]
+    evaluate = ["--gait", "pump", "--out-root", out]
+    cases = {
+        "train num-envs 0": ("train.py", [*train, "--num-envs", "0"], "--num-envs must be a positive integer"),
+        "train unknown slice count": ("train.py", [*train, "--wheel-model", "slices:7"], "slices:7"),
+        "train unknown wheel model": ("train.py", [*train, "--wheel-model", "wobble"], "unknown wheel model 'wobble'"),
+        "train missing resume": ("train.py", [*train, "--resume", str(p["missing"])], "does not exist"),
+        "train corrupt resume": ("train.py", [*train, "--resume", str(p["corrupt"])], "truncated or corrupt"),
+        "train other-gait run folder": ("train.py", [*train, "--resume", str(p["push_run"])], "push gait"),
+        "train other-gait motion file": ("train.py", [*train, "--motion-file", str(p["push_dataset"])],
+                                         "dataset of the push gait"),
+        "train negative budget": ("train.py", [*train, "--max-minutes", "-1"], "--max-minutes must be > 0"),
+        "evaluate truncated checkpoint": ("evaluate.py", [*evaluate, "--checkpoint", str(p["truncated"])],
+                                          "truncated or corrupt"),
+        "evaluate corrupt checkpoint": ("evaluate.py", [*evaluate, "--checkpoint", str(p["corrupt"])],
+                                        "truncated or corrupt"),
+        "evaluate folder without checkpoints": ("evaluate.py", [*evaluate, "--checkpoint", str(p["empty"])],
+                                                "neither model_<it>.pt"),
+        "evaluate other-gait run folder": ("evaluate.py", [*evaluate, "--checkpoint", str(p["push_run"])],
+                                           "model_10.pt: checkpoint of the push gait"),
+        "evaluate zero trials": ("evaluate.py", [*evaluate, "--trials", "0"], "--trials must be a positive integer"),
+        "evaluate unknown protocol": ("evaluate.py", [*evaluate, "--protocols", "pump-swep"], "pump-swep"),
+        "evaluate unknown wheel model": ("evaluate.py", [*evaluate, "--wheel-model", "slices:4"], "slices:4"),
+        "demo zero worlds": ("newton_skate.sim", ["demo", "--worlds", "0", "--rrd", f"{out}/d.rrd"],
+                             "--worlds must be a positive integer"),
+        "demo unknown slice count": ("newton_skate.sim", ["demo", "--wheel-model", "slices:2", "--rrd",
+                                                          f"{out}/d.rrd"], "slices:2"),
+        "demo rrd extension": ("newton_skate.sim", ["demo", "--rrd", f"{out}/demo.txt"], "ending in .rrd"),
+        "contacts unknown wheel model": ("newton_skate.sim", ["contacts", "--wheel-models", "sphere", "disc"],
+                                         "'disc'"),
+        "motion build wrong joint name": ("newton_skate.motion", ["build", "--gait", "pump", "--source",
+                                                                  str(p["wrong_joint"]), "--out", f"{out}/m.npz"],
+                                          "unknown joint(s) ['Waist_Yaw']"),
+        "motion build missing source": ("newton_skate.motion", ["build", "--gait", "pump", "--source",
+                                                                f"{out}/clip.pkl"], "does not exist"),
+        "analysis unknown wheel model": ("newton_skate.analysis", ["wheel", "--models", "sphere", "wobble"],
+                                         "'wobble'"),
+        "analysis plot extension": ("newton_skate.analysis", ["wheel", "--plot", f"{out}/wheel.jpg"],
+                                    "ending in .png"),
+        "usd missing asset": ("newton_skate.usd", ["inspect", "--path", f"{out}/t1.usda"], "file not found"),
+        "eval report missing metrics": ("newton_skate.eval", ["report", "--metrics", f"{out}/metrics.json"],
+                                        "does not exist"),
+    }
+    for script, prefix in (("train.py", train), ("evaluate.py", evaluate),
+                           ("newton_skate.sim", ["demo", "--rrd", f"{out}/d.rrd"])):
+        if not HAS_CUDA:
+            cases[f"{script} cuda without CUDA"] = (script, [*prefix, "--device", "cuda:0"], "no usable CUDA device")
+    return cases
+
+
+HELP_CASES: dict[str, tuple[str, list[str], str]] = {
+    "train help": ("train.py", ["--help"], "usage: python train.py"),
+    "evaluate help": ("evaluate.py", ["--help"], "usage: python evaluate.py"),
+    **{f"{module} help": (module, ["--help"], f"usage: python -m {module}") for module in (
+        "newton_skate.sim", "newton_skate.motion", "newton_skate.analysis", "newton_skate.usd", "newton_skate.eval")},
+}
+"""Help of every command: usage shows how it is run (not an absolute path to __main__.py)."""
+
+
+@pytest.fixture(scope="module")
+def results(inputs, tmp_path_factory) -> dict[str, dict]:
+    """Run every case once (one interpreter) and return the driver's results by case name."""
+    cases = {**_cases(inputs), **HELP_CASES}
+    spec = tmp_path_factory.mktemp("cases") / "cases.json"
+    spec.write_text(json.dumps([{"run": run, "args": args} for run, args, _ in cases.values()]))
+    done = subprocess.run([sys.executable, str(DRIVER), str(spec)], capture_output=True, text=True, cwd=REPO_ROOT,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return dict(zip(cases, json.loads(done.stdout.strip().splitlines()[-1]), strict=True))
+
+
+CASE_NAMES = sorted(_cases(defaultdict(Path)))
+
+
+@pytest.mark.parametrize("name", CASE_NAMES)
+def test_mistake_gets_one_error_line_before_anything_is_built(name, inputs, results):
+    _, _, expected = _cases(inputs)[name]
+    result = results[name]
+    assert result["traceback"] is None, result["traceback"]
+    assert result["code"] not in (0, None), result
+    lines = [line for line in result["stderr"].splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), result["stderr"]
+    assert "Traceback" not in result["stderr"] + result["stdout"]
+    assert expected in lines[0], lines[0]
+    assert result["heavy_imports"] == [], f"built something before failing: {result['heavy_imports']}"
+    assert not inputs["out"].exists(), f"left {sorted(inputs['out'].rglob('*'))}"
+
+
+@pytest.mark.parametrize("name", sorted(HELP_CASES))
+def test_help_shows_how_to_run_the_command(name, results):
+    _, _, expected = HELP_CASES[name]
+    result = results[name]
+    assert result["code"] == 0 and result["traceback"] is None, result
+    assert expected in result["stdout"], result["stdout"][:300]
+    assert "--verbose" in result["stdout"]  # the shared flag is announced in every help text
+    assert "__main__.py" not in result["stdout"]
+
+
+def test_help_texts_cover_the_options_that_had_none(results):
+    help_text = " ".join(results["train help"]["stdout"].split())
+    for phrase in ("Write model_<it>.pt every", "Where rsl-rl writes the training curves", "Root of the run folders"):
+        assert phrase in help_text
+
+
+def test_a_real_process_prints_one_line_and_verbose_shows_the_traceback():
+    command = [sys.executable, "train.py", "--gait", "pump", "--num-envs", "0"]
+    quiet = subprocess.run(command, capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
+    assert quiet.returncode == 2
+    assert quiet.stderr.strip() == "error: --num-envs must be a positive integer, got 0"
+    verbose = subprocess.run([*command, "--verbose"], capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
+    assert verbose.returncode != 0
+    assert "Traceback (most recent call last)" in verbose.stderr and "CliError" in verbose.stderr
