@@ -109,3 +109,34 @@ def test_paper_specific_values():
     assert schedules == {"wheel_air_time_ratio": (0, 22000, 1.25, 0.9),
                          "support_leg_switch_reward": (5000, 32000, 0.2, 1.0)}
     assert pump.curricula == ()
+
+
+@pytest.mark.parametrize("gait", sorted(GAITS))
+def test_action_ranges_are_the_gaits_own_and_match_its_dataset(gait):
+    from newton_skate import REPO_ROOT
+    from newton_skate.tasks.action_ranges import RANGE_CEILING, RANGE_FLOOR, action_ranges_from_dataset
+
+    cfg = GAITS[gait]()
+    derived = action_ranges_from_dataset(REPO_ROOT / cfg.amp.motion_file)
+    assert cfg.actions.action_scale == pytest.approx(derived), "rerun python -m newton_skate.tasks.action_ranges"
+    assert all(RANGE_FLOOR <= s <= RANGE_CEILING for s in cfg.actions.action_scale)
+    others = [GAITS[g]().actions.action_scale for g in GAITS if g != gait]
+    assert all(tuple(o) != tuple(cfg.actions.action_scale) for o in others), "ranges must be gait-specific"
+
+
+def test_action_ranges_cover_the_reference_deviation(tmp_path):
+    from newton_skate.tasks.action_ranges import action_ranges_from_dataset
+
+    default = t1.default_joint_pos()
+    q = np.array([[default[n] for n in t1.JOINT_NAMES]] * 3, dtype=np.float32)
+    knee = t1.JOINT_NAMES.index("Left_Knee_Pitch")
+    q[1, knee] += 0.33  # -> 0.35 after rounding up to 0.05
+    q[2, t1.JOINT_NAMES.index("Waist")] -= 2.0  # -> ceiling
+    path = tmp_path / "clip.npz"
+    np.savez(path, joint_names=np.array(t1.JOINT_NAMES), joint_pos=q)
+    ranges = dict(zip(t1.CONTROLLED_JOINTS, action_ranges_from_dataset(path), strict=True))
+    assert ranges["Left_Knee_Pitch"] == pytest.approx(0.35)
+    assert ranges["Waist"] == pytest.approx(0.6)
+    assert ranges["Right_Knee_Pitch"] == pytest.approx(0.1)  # unmoved joint: the floor
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        action_ranges_from_dataset(tmp_path / "missing.npz")

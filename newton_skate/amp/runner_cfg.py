@@ -140,8 +140,10 @@ class AMPRunnerCfg:
     actor_hidden_dims: tuple[int, ...] = (512, 256, 128)
     critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
     activation: str = "elu"
-    init_noise_std: float = 1.0
-    """Initial std of the Gaussian action distribution."""
+    init_noise_std: float = 0.5
+    """Initial std of the Gaussian action distribution, in units of the gait's action ranges (ours: at 1.0 random
+    actions topple the robot in 0.72 s (Pump, CPU probe), at 0.5 in 0.93 s, with more task reward per step;
+    ``python -m newton_skate.tasks.reward_probe``)."""
     obs_normalization: bool = True
     """Empirical observation normalization in actor and critic (folded into the ONNX export)."""
     policy_obs_groups: tuple[str, ...] = ("policy",)

@@ -64,7 +64,8 @@ class CommandCfg:
 
 
 def _default_action_scale() -> tuple[float, ...]:
-    """Our choice: 0.5 rad per unit action for the arms (light, wide swings), 0.25 rad elsewhere."""
+    """Fallback range for a config without a gait (each gait sets its own, tasks/action_ranges.py): 0.5 rad per
+    unit action for the arms, 0.25 rad elsewhere."""
     return tuple(0.5 if ("Shoulder" in name or "Elbow" in name) else 0.25 for name in t1.CONTROLLED_JOINTS)
 
 

@@ -9,7 +9,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from newton_skate.tasks.common import AmpCfg, CommandCfg, RewardParamsCfg, SkateTaskCfg, make_evaluation
+from newton_skate.tasks.common import (
+    ActionCfg,
+    AmpCfg,
+    CommandCfg,
+    RewardParamsCfg,
+    SkateTaskCfg,
+    make_evaluation,
+)
+
+
+PUMP_ACTION_RANGES: tuple[float, ...] = (
+    0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
+    0.1,  # waist
+    0.35, 0.3, 0.4, 0.25, 0.1, 0.25,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
+    0.35, 0.3, 0.4, 0.25, 0.1, 0.25,  # right leg
+)
+"""Action range per controlled joint (t1.CONTROLLED_JOINTS order) [rad per unit action]: the largest deviation
+of the pump reference motion from the default crouch, rounded up to 0.05, within [0.1, 0.6]
+(``python -m newton_skate.tasks.action_ranges --gait pump`` recomputes it; tests check it matches the dataset)."""
 
 
 @dataclass(kw_only=True)
@@ -49,6 +67,7 @@ def pump_glide_cfg(*, evaluation: bool = False) -> PumpGlideCfg:
         reward_params=RewardParamsCfg(
             sigma_lin_vel=0.3, sigma_ang_vel=0.3, feet_max_distance=0.45, pitch_target=0.1, pitch_tolerance=0.1
         ),
+        actions=ActionCfg(action_scale=PUMP_ACTION_RANGES),
         commands=CommandCfg(),  # hold 0-2 s, v_x ~ U[0.2, 0.7] m/s, stop 9-12 s
         amp=AmpCfg(amp_reward_weight=0.40, task_reward_weight=0.60, motion_file="data/motions/pump_glide.npz"),
     )

@@ -11,7 +11,25 @@ from dataclasses import dataclass, field
 
 from newton_skate.kernels.commands import CommandMode
 from newton_skate.kernels.curriculum import CurriculumEntry
-from newton_skate.tasks.common import AmpCfg, CommandCfg, RewardParamsCfg, SkateTaskCfg, make_evaluation
+from newton_skate.tasks.common import (
+    ActionCfg,
+    AmpCfg,
+    CommandCfg,
+    RewardParamsCfg,
+    SkateTaskCfg,
+    make_evaluation,
+)
+
+
+PUSH_ACTION_RANGES: tuple[float, ...] = (
+    0.45, 0.1, 0.1, 0.1, 0.45, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
+    0.1,  # waist
+    0.6, 0.5, 0.35, 0.6, 0.35, 0.4,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
+    0.6, 0.5, 0.35, 0.6, 0.35, 0.4,  # right leg
+)
+"""Action range per controlled joint (t1.CONTROLLED_JOINTS order) [rad per unit action]: the largest deviation
+of the push reference motion from the default crouch, rounded up to 0.05, within [0.1, 0.6]
+(``python -m newton_skate.tasks.action_ranges --gait push`` recomputes it; tests check it matches the dataset)."""
 
 
 @dataclass(kw_only=True)
@@ -68,6 +86,7 @@ def push_glide_cfg(*, evaluation: bool = False) -> PushGlideCfg:
         reward_params=RewardParamsCfg(
             sigma_lin_vel=0.5, sigma_ang_vel=0.25, pitch_target=0.35, pitch_tolerance=0.15
         ),
+        actions=ActionCfg(action_scale=PUSH_ACTION_RANGES),
         commands=CommandCfg(mode=CommandMode.PUSH_RESAMPLE, period=12.0, start_hold=0.0, stop_hold=0.0,
                             lin_vel_x=(0.0, 2.0), lin_vel_y=(0.0, 0.0), ang_vel_z=(-0.2, 0.2)),
         curricula=push_glide_curricula(),

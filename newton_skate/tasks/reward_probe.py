@@ -40,23 +40,43 @@ class RewardProbe:
 
 
 def probe_rewards(
-    gait: str, *, action_std: float, num_envs: int = 16, steps: int = 50, seed: int = 0, device: str = "cpu"
-) -> RewardProbe:
-    """Step ``num_envs`` worlds of ``gait`` for ``steps`` control steps with a ~ N(0, action_std²) (0: zero action)."""
+    gait: str,
+    *,
+    action_stds: tuple[float, ...],
+    num_envs: int = 16,
+    steps: int = 50,
+    seed: int = 0,
+    device: str = "cpu",
+    only_positive_rewards: bool | None = None,
+) -> list[RewardProbe]:
+    """For each std, step ``num_envs`` worlds of ``gait`` for ``steps`` control steps with a ~ N(0, std²) (0: zero
+    action), from a fresh reset of one env. ``only_positive_rewards`` overrides the gait config's clip."""
     from newton_skate.amp.discriminator import Discriminator
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset
     from newton_skate.tasks import GAITS
 
     cfg = GAITS[gait]()
+    if only_positive_rewards is not None:
+        cfg.only_positive_rewards = only_positive_rewards
     torch.manual_seed(seed)
     motion = MotionDataset(REPO_ROOT / cfg.amp.motion_file, device=device, seed=seed)
     env = SkateEnv(cfg, num_envs=num_envs, device=device, seed=seed, motion=motion)
     generator = torch.Generator(device=env.device).manual_seed(seed)
-    disc = Discriminator(env.buf.amp_obs_t.shape[-1], eta=cfg.amp.eta, reward_scale=cfg.amp.c_amp).to(env.device)
+    disc = Discriminator(
+        env.buf.amp_obs_t.shape[-1], eta=cfg.amp.eta, lambda_gp=cfg.amp.lambda_gp, c_amp=cfg.amp.c_amp
+    ).to(env.device)
     disc.update_normalization(motion.amp_windows.to(env.device))
     disc.eval()
 
+    results = [_probe(env, disc, cfg, std, steps, generator) for std in action_stds]
+    env.close()
+    return results
+
+
+def _probe(env, disc, cfg, action_std: float, steps: int, generator: torch.Generator) -> RewardProbe:
+    env.reset()
+    num_envs = env.num_envs
     sums = dict(task_unclipped=0.0, task=0.0, style=0.0)
     ended_seconds, ended = 0.0, 0
     for _ in range(steps):
@@ -70,11 +90,10 @@ def probe_rewards(
         ending = done.bool()
         ended_seconds += float(((length_before[ending] + 1) * env.dt).sum().item())
         ended += int(ending.sum().item())
-    env.close()
     means = {k: v / steps for k, v in sums.items()}
     mixed = cfg.amp.task_reward_weight * means["task"] + cfg.amp.amp_reward_weight * means["style"]
     seconds = ended_seconds / ended if ended else steps * env.dt  # nobody fell: at least the probe's length
-    return RewardProbe(gait=gait, action_std=action_std, mixed=mixed, episode_seconds=seconds, **means)
+    return RewardProbe(gait=cfg.gait, action_std=action_std, mixed=mixed, episode_seconds=seconds, **means)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -89,8 +108,7 @@ def main(argv: list[str] | None = None) -> None:
                         help="action noise stds to probe (default: 0 and the actor's initial std)")
     args = parser.parse_args(argv)
     stds = args.action_std if args.action_std else [0.0, RUNNER_CFGS[args.gait]().init_noise_std]
-    for std in stds:
-        result = probe_rewards(args.gait, action_std=std, num_envs=args.num_envs, steps=args.steps)
+    for result in probe_rewards(args.gait, action_stds=tuple(stds), num_envs=args.num_envs, steps=args.steps):
         print(" ".join(f"{k}={v:.4f}" if isinstance(v, float) else f"{k}={v}"
                        for k, v in dataclasses.asdict(result).items()), flush=True)
 

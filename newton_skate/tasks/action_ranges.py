@@ -1,0 +1,76 @@
+"""Gait-specific action ranges from the gait's reference motion: ``python -m newton_skate.tasks.action_ranges``.
+
+The paper scales the policy's joint targets "by gait-specific action ranges". Our rule (docs/decisions.md): the
+range of joint j is the largest deviation of the reference motion from the default crouch,
+
+    scale_j = clip(ceil_to_step(max_t |q_ref,j(t) − q_default,j|), floor, ceiling)
+
+so one unit of action (the actor's initial noise std) spans what the gait's demonstration uses of that joint.
+``floor`` keeps balance authority on joints the demonstration hardly moves; ``ceiling`` keeps exploration noise
+from throwing the robot over. The gait configs store the result (tasks/{pump,push}_glide.py) so a policy's
+contract does not change silently with a rebuilt dataset; ``tests/test_task_configs.py`` checks that the stored
+ranges still match the shipped datasets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from newton_skate.robot import t1
+
+RANGE_FLOOR = 0.1
+"""Smallest action range [rad per unit action]."""
+RANGE_CEILING = 0.6
+"""Largest action range [rad per unit action]."""
+RANGE_STEP = 0.05
+"""Ranges are rounded up to a multiple of this [rad] (stable under small dataset changes)."""
+
+
+def action_ranges_from_dataset(
+    path: str | Path, *, floor: float = RANGE_FLOOR, ceiling: float = RANGE_CEILING, step: float = RANGE_STEP
+) -> tuple[float, ...]:
+    """Return the action range of every controlled joint (``t1.CONTROLLED_JOINTS`` order) from a dataset ``.npz``.
+
+    Raises:
+        FileNotFoundError: ``path`` does not exist.
+        KeyError: the dataset lacks a controlled joint.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"motion dataset {path} does not exist")
+    with np.load(path) as data:
+        names = [str(n) for n in data["joint_names"]]
+        joint_pos = np.asarray(data["joint_pos"], dtype=np.float64)
+    missing = [n for n in t1.CONTROLLED_JOINTS if n not in names]
+    if missing:
+        raise KeyError(f"{path}: dataset has no joint(s) {missing}")
+    default = t1.default_joint_pos()
+    ranges = []
+    for name in t1.CONTROLLED_JOINTS:
+        deviation = float(np.abs(joint_pos[:, names.index(name)] - default[name]).max())
+        rounded = math.ceil(round(deviation / step, 6)) * step
+        ranges.append(round(min(max(rounded, floor), ceiling), 4))
+    return tuple(ranges)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print the ranges of a gait's shipped dataset as a Python tuple (to paste into its config)."""
+    from newton_skate import REPO_ROOT
+    from newton_skate.tasks import GAITS
+
+    parser = argparse.ArgumentParser(prog="python -m newton_skate.tasks.action_ranges", description=__doc__.split("\n")[0])
+    parser.add_argument("--gait", choices=sorted(GAITS), required=True)
+    args = parser.parse_args(argv)
+    cfg = GAITS[args.gait]()
+    ranges = action_ranges_from_dataset(REPO_ROOT / cfg.amp.motion_file)
+    for name, value in zip(t1.CONTROLLED_JOINTS, ranges, strict=True):
+        print(f"{name:22s} {value:.2f}")
+    print(repr(ranges))
+
+
+if __name__ == "__main__":
+    main()
