@@ -7,12 +7,13 @@
 #     --mode MODE        parallel (both gaits side by side on one GPU) or serial (one after the other); parallel
 #     --envs N           worlds per gait, 4096
 #     --out DIR          results ($OUT, else ./gpu_out)
-#     --pack tar|flat    tar: $OUT/relay_<gait>.tar (policies/<gait>/* + the chunk's logs; 1 file per gait)
+#     --pack tar|flat    tar: $OUT/relay_<gait>.tar (policies/<gait>/* + the chunk's logs) + $OUT/train_<gait>.log
 #                        flat: $OUT/<gait>/{policy.onnx,policy_contract.json,state.pt,progress.csv} + train log
 #                        (5 files per gait: only for one gait, the machine returns at most 8 files); default tar
 #     --cache DIR        Warp kernel cache (exported as WARP_CACHE_PATH before Python starts), .warp_cache
 #     --cache-parts DIR  unpack these warp_cache.tgz.partNN into the cache first, .warp_cache_parts (if present)
 #     --pack-cache       pack the cache into $OUT/warp_cache.tgz.partNN (<= 16 MiB each) in the free file slots
+#                        (8 files come back at most: 2 gaits x 2 files leave 4 parts = 64 MiB)
 #     --trials N         hand-over evaluation trials per command, 16
 #     --seed S           training seed, 42
 #     -- ARGS            everything after -- goes to train.py (e.g. -- --mixed-precision)
@@ -67,7 +68,6 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader 2>/dev/null || tr
 run_gait() {
   local gait="$1" run="relay_$1_$(date -u +%Y%m%d_%H%M%S)" resume=()
   [ -f "policies/$gait/state.pt" ] && resume=(--resume "policies/$gait")
-  echo "$run" > "$out/.run_$gait"
   timeout $(( ${minutes%.*} * 60 + 420 )) python3 train.py --gait "$gait" --num-envs "$envs" --seed "$seed" \
     --max-iterations 1000000 --max-minutes "$minutes" --save-interval 50 --run-name "$run" --log-root /tmp/relay_runs \
     --handover "policies/$gait" --handover-trials "$trials" "${resume[@]}" "${extra[@]}" > "$out/train_$gait.log" 2>&1
@@ -79,7 +79,20 @@ run_gait() {
       --trials "$trials" >> "$out/train_$gait.log" 2>&1
     rc=$?
   fi
+  copy_back "$gait" "$run"  # right away: a command stopped at its limit still returns what is in $OUT
   return $rc
+}
+copy_back() {
+  local gait="$1" run="$2" rundir="/tmp/relay_runs/$1/$2"
+  grep -q "hand-over $gait" "$out/train_$gait.log" || { stamp "$gait: no hand-over in this chunk, nothing to copy"; return; }
+  if [ "$pack" = tar ]; then
+    local logs="logs/relay/$run"; mkdir -p "$logs"
+    cp "$out/train_$gait.log" "$logs/train.log"
+    for f in config.json relay_chunk.json iterations.jsonl; do [ -f "$rundir/$f" ] && cp "$rundir/$f" "$logs/"; done
+    tar -cf "$out/relay_$gait.tar.tmp" "policies/$gait" "$logs" && mv "$out/relay_$gait.tar.tmp" "$out/relay_$gait.tar"
+  else
+    mkdir -p "$out/$gait"; cp policies/"$gait"/* "$out/$gait/"
+  fi
 }
 stamp "training ${gaits[*]} ($mode, $envs envs, --max-minutes $minutes)"
 declare -A rcs
@@ -92,22 +105,9 @@ else
 fi
 for gait in "${gaits[@]}"; do stamp "$gait: rc ${rcs[$gait]}"; tail -n 60 "$out/train_$gait.log" | grep -A60 "hand-over $gait" || tail -n 25 "$out/train_$gait.log"; done
 
-# 4. copy back
-for gait in "${gaits[@]}"; do
-  run="$(cat "$out/.run_$gait")"; rm -f "$out/.run_$gait"; rundir="/tmp/relay_runs/$gait/$run"
-  [ -f "policies/$gait/state.pt" ] || { stamp "$gait: no hand-over state to copy"; continue; }
-  if [ "$pack" = tar ]; then
-    logs="logs/relay/$run"; mkdir -p "$logs"
-    cp "$out/train_$gait.log" "$logs/train.log"
-    for f in config.json relay_chunk.json iterations.jsonl; do [ -f "$rundir/$f" ] && cp "$rundir/$f" "$logs/"; done
-    tar -cf "$out/relay_$gait.tar" "policies/$gait" "$logs" && rm -f "$out/train_$gait.log"
-  else
-    mkdir -p "$out/$gait"; cp policies/"$gait"/* "$out/$gait/"
-  fi
-done
 ls -la "$out" "$out"/* 2>/dev/null | head -40
 
-# 5. the kernel cache, in the file slots left (8 files come back at most)
+# 4. the kernel cache, in the file slots left (8 files come back at most)
 if [ "$pack_cache" = 1 ]; then
   used=$(find "$out" -type f | wc -l); free=$(( 8 - used ))
   if [ $free -gt 0 ]; then
@@ -116,15 +116,25 @@ if [ "$pack_cache" = 1 ]; then
     stamp "no file slot left for the kernel cache"
   fi
 fi
-total_steps=0
-for gait in "${gaits[@]}"; do
-  [ -f "policies/$gait/progress.csv" ] && python3 - "$gait" <<'PY'
+# 5. summary: env steps of this command per wall minute (compare --mode parallel and serial on the same card)
+python3 - "$(( $(date +%s) - t_start ))" "$mode" "$out" "${gaits[@]}" <<'PY'
 import csv, sys
-rows = list(csv.DictReader(open(f"policies/{sys.argv[1]}/progress.csv")))
-r = rows[-1]
-print(f"[gpu_relay] {sys.argv[1]}: hand-over {r['hand_over']}, iteration {r['iterations']}, chunk {r['chunk_env_steps']}"
-      f" env steps in {float(r['chunk_gpu_minutes']):.2f} min, total {r['total_env_steps']} env steps,"
-      f" {float(r['gpu_minutes']):.1f} GPU min")
+from pathlib import Path
+wall, mode, out, gaits = float(sys.argv[1]), sys.argv[2], Path(sys.argv[3]), sys.argv[4:]
+steps = 0
+for gait in gaits:
+    log = out / f"train_{gait}.log"
+    path = Path(f"policies/{gait}/progress.csv")
+    if not path.is_file() or not log.is_file() or f"hand-over {gait}" not in log.read_text(errors="replace"):
+        print(f"[gpu_relay] {gait}: no hand-over in this command")
+        continue
+    r = list(csv.DictReader(path.open()))[-1]
+    steps += int(r["chunk_env_steps"])
+    print(f"[gpu_relay] {gait}: hand-over {r['hand_over']}, iteration {r['iterations']}, chunk {r['chunk_env_steps']} "
+          f"env steps ({float(r['env_steps_per_s']):.0f}/s while training, start-up {float(r['chunk_startup_s']):.0f} s, "
+          f"{float(r['chunk_gpu_minutes']):.2f} min); relay total {r['total_env_steps']} env steps, "
+          f"{float(r['gpu_minutes']):.1f} GPU min")
+print(f"[gpu_relay] {mode}: {steps} env steps in {wall / 60:.2f} min of this command = {steps / max(wall / 60, 1e-9):.0f} "
+      "env steps per wall minute")
 PY
-done
 stamp "done"
