@@ -58,6 +58,71 @@ def _nonfinite(tensor: torch.Tensor) -> torch.Tensor:
     return (~torch.isfinite(tensor)).sum()
 
 
+LEARNER_INPUTS = ("policy_obs", "critic_obs", "amp_obs", "reward", "terminal_amp_obs", "log_values")
+
+
+class SoakChecks:
+    """The soak's checks, accumulated on the device one env step at a time (``update``), read once (``report``)."""
+
+    def __init__(self, num_worlds: int, *, num_reasons: int, time_out_code: int, device: str):
+        self.num_reasons = num_reasons
+        self.time_out_code = time_out_code
+        zeros = lambda *shape, dtype=torch.int64: torch.zeros(shape, dtype=dtype, device=device)  # noqa: E731
+        self.nonfinite = zeros(len(LEARNER_INPUTS))
+        self.resets_by_reason = zeros(num_reasons)
+        self.invalid_done = zeros()
+        self.overflowed = zeros(num_worlds, dtype=torch.bool)
+        self.steps_since_reset = zeros(num_worlds) + 1  # the first checked step follows the untimed warm-up step
+        self.streak = zeros(num_worlds)
+        self.max_streak = zeros()
+
+    def update(self, obs, reward: torch.Tensor, done: torch.Tensor, extras: dict, reason: torch.Tensor,
+               overflow_flags: torch.Tensor) -> None:
+        """Add one env step: what ``env.step`` returned, the termination reasons and the solver overflow flags."""
+        log_values = torch.stack(list(extras["log"].values())) if extras["log"] else reward[:0]
+        self.nonfinite += torch.stack([_nonfinite(obs["policy"]), _nonfinite(obs["critic"]), _nonfinite(obs["amp"]),
+                                       _nonfinite(reward), _nonfinite(extras["terminal_amp_obs"]),
+                                       _nonfinite(log_values)])
+        self.invalid_done += ((done != 0) & (done != 1)).sum()
+        self.overflowed |= overflow_flags != 0
+        is_done = done != 0
+        codes = reason.to(torch.int64)[is_done].clamp(0, self.num_reasons - 1)
+        self.resets_by_reason += torch.bincount(codes, minlength=self.num_reasons)[: self.num_reasons]
+        self.steps_since_reset += 1
+        # a world that ends its episode on the very step after a reset (time-outs excepted) restarts badly
+        immediate = is_done & (self.steps_since_reset <= 1) & (reason != self.time_out_code)
+        zero = torch.zeros_like(self.streak)
+        self.streak = torch.where(immediate, self.streak + 1, torch.where(is_done, zero, self.streak))
+        self.max_streak = torch.maximum(self.max_streak, self.streak.max())
+        self.steps_since_reset = torch.where(is_done, zero, self.steps_since_reset)
+
+    def report(self, reason_names: dict[int, str], *, max_restart_streak: int) -> dict:
+        """Host-side summary (one sync) with ``failures`` (empty when every check held) and ``passed``."""
+        counts = dict(zip(LEARNER_INPUTS, self.nonfinite.tolist(), strict=True))
+        by_reason = {reason_names[code]: int(n) for code, n in enumerate(self.resets_by_reason.tolist())
+                     if code in reason_names}
+        report = {
+            "nonfinite_values": counts,
+            "overflow_worlds": int(self.overflowed.sum().item()),
+            "resets_by_reason": by_reason,
+            "worlds_reset_for_nonfinite_physics": by_reason.get("non_finite", 0),
+            "max_restart_streak": int(self.max_streak.item()),
+            "invalid_done_values": int(self.invalid_done.item()),
+        }
+        failures = []
+        if sum(counts.values()):
+            failures.append(f"{sum(counts.values())} non-finite values reached the learner ({counts})")
+        if report["overflow_worlds"]:
+            failures.append(f"{report['overflow_worlds']} world(s) overflowed a solver buffer")
+        if report["max_restart_streak"] >= max_restart_streak:
+            failures.append(f"a world terminated right after {report['max_restart_streak']} consecutive resets")
+        if report["invalid_done_values"]:
+            failures.append(f"{report['invalid_done_values']} done values not 0/1")
+        report["failures"] = failures
+        report["passed"] = not failures
+        return report
+
+
 def run_soak(args: SoakArgs) -> dict:
     """Step the env with random actions, accumulate the checks on the device; return (and write) the report."""
     from newton_skate.kernels.terminations import TerminationReason
@@ -75,16 +140,8 @@ def run_soak(args: SoakArgs) -> dict:
         env = SkateEnv(GAITS[args.gait](), num_envs=args.worlds, device=device, seed=args.seed, motion=motion,
                        sim_cfg=SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=device))
         actions = _random_actions(env, count=16, seed=args.seed)
-        dev = env.device
-        num_reasons = max(TERMINATION_NAMES) + 1
-        nonfinite = torch.zeros(6, dtype=torch.int64, device=dev)
-        """policy, critic, amp, reward, terminal amp, log values."""
-        resets_by_reason = torch.zeros(num_reasons, dtype=torch.int64, device=dev)
-        bad_done = torch.zeros((), dtype=torch.int64, device=dev)
-        overflowed = torch.zeros(args.worlds, dtype=torch.bool, device=dev)
-        steps_since_reset = torch.zeros(args.worlds, dtype=torch.int64, device=dev)
-        streak = torch.zeros(args.worlds, dtype=torch.int64, device=dev)
-        max_streak = torch.zeros((), dtype=torch.int64, device=dev)
+        checks = SoakChecks(args.worlds, num_reasons=max(TERMINATION_NAMES) + 1,
+                            time_out_code=int(TerminationReason.TIME_OUT), device=env.device)
         flags = wp.to_torch(env.sim.overflow_flags)
         reason = env.buf.reason_t
         env.step(actions[0])  # graph capture / kernel load, untimed and unchecked
@@ -93,20 +150,7 @@ def run_soak(args: SoakArgs) -> dict:
         steps_done = 0
         for step in range(args.steps):
             obs, reward, done, extras = env.step(actions[step % len(actions)])
-            log_values = torch.stack(list(extras["log"].values())) if extras["log"] else reward[:0]
-            nonfinite += torch.stack([_nonfinite(obs["policy"]), _nonfinite(obs["critic"]), _nonfinite(obs["amp"]),
-                                      _nonfinite(reward), _nonfinite(extras["terminal_amp_obs"]),
-                                      _nonfinite(log_values)])
-            bad_done += ((done != 0) & (done != 1)).sum()
-            overflowed |= flags != 0
-            is_done = done != 0
-            resets_by_reason += torch.bincount(reason.to(torch.int64)[is_done], minlength=num_reasons)[:num_reasons]
-            steps_since_reset += 1
-            # a world that ends its episode on the very step after a reset (time-outs excepted) restarts badly
-            immediate = is_done & (steps_since_reset <= 1) & (reason != int(TerminationReason.TIME_OUT))
-            streak = torch.where(immediate, streak + 1, torch.where(is_done, torch.zeros_like(streak), streak))
-            max_streak = torch.maximum(max_streak, streak.max())
-            steps_since_reset = torch.where(is_done, torch.zeros_like(steps_since_reset), steps_since_reset)
+            checks.update(obs, reward, done, extras, reason, flags)
             steps_done = step + 1
             if args.max_minutes is not None and steps_done % args.sync_every == 0:
                 synchronize(device)
@@ -115,31 +159,12 @@ def run_soak(args: SoakArgs) -> dict:
         synchronize(device)
         seconds = time.perf_counter() - start
 
-    counts = nonfinite.tolist()
-    by_reason = {TERMINATION_NAMES[code]: int(n) for code, n in enumerate(resets_by_reason.tolist())
-                 if code in TERMINATION_NAMES}
     report = {
         "device": device, "worlds": args.worlds, "wheel_model": args.wheel_model, "gait": args.gait,
         "steps_requested": args.steps, "steps": steps_done, "seconds": seconds,
         "env_steps_per_s": args.worlds * steps_done / seconds,
-        "nonfinite_values": dict(zip(("policy_obs", "critic_obs", "amp_obs", "reward", "terminal_amp_obs",
-                                      "log_values"), counts, strict=True)),
-        "overflow_worlds": int(overflowed.sum().item()),
-        "resets_by_reason": by_reason,
-        "worlds_reset_for_nonfinite_physics": by_reason.get("non_finite", 0),
-        "max_restart_streak": int(max_streak.item()),
-        "invalid_done_values": int(bad_done.item()),
+        **checks.report(TERMINATION_NAMES, max_restart_streak=args.max_restart_streak),
     }
-    failures = [f"{sum(counts)} non-finite values reached the learner ({report['nonfinite_values']})"] * (
-        sum(counts) > 0)
-    if report["overflow_worlds"]:
-        failures.append(f"{report['overflow_worlds']} world(s) overflowed a solver buffer")
-    if report["max_restart_streak"] >= args.max_restart_streak:
-        failures.append(f"a world terminated right after {report['max_restart_streak']} consecutive resets")
-    if report["invalid_done_values"]:
-        failures.append(f"{report['invalid_done_values']} done values not 0/1")
-    report["failures"] = failures
-    report["passed"] = not failures
     tag = args.tag or default_tag(device)
     args.out_dir.mkdir(parents=True, exist_ok=True)
     path = args.out_dir / f"{tag}_soak.json"

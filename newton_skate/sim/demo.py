@@ -89,13 +89,15 @@ def run_glide(
     rrd: Path | None = None,
     record_worlds: int = 4,
     progress: bool = False,
+    sim_options: dict | None = None,
 ) -> GlideReport:
     """Push every world forward (world w at ``push_speed * (1 + 0.25 w)``) and let it glide in the PD crouch.
 
     ``lateral_speed`` adds a sideways initial velocity [m/s] (the wheels must resist it by friction);
     ``progress`` shows a progress bar with ETA. The recording is closed even if the glide is interrupted.
+    ``sim_options`` are further ``SimConfig`` fields (solver options, as the physics tests sweep them).
     """
-    sim = SkateSimulator(SimConfig(num_worlds=worlds, wheel_model=wheel_model, device=device))
+    sim = SkateSimulator(SimConfig(num_worlds=worlds, wheel_model=wheel_model, device=device, **(sim_options or {})))
     radius = sim.cfg.skate.wheel_radius
     speeds = push_speed * (1.0 + 0.25 * np.arange(worlds))
     height = sim.default_root_height()

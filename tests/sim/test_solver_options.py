@@ -1,0 +1,40 @@
+"""SimConfig's solver options reach MuJoCo Warp, bad values fail with a message naming the option."""
+
+from __future__ import annotations
+
+import mujoco_warp as mjw
+import pytest
+
+from newton_skate.sim.simulator import SimConfig, SkateSimulator
+
+
+def test_solver_options_reach_mujoco_warp():
+    default = SkateSimulator(SimConfig(num_worlds=1, wheel_model="sphere", device="cpu"))
+    opt = default.solver.mjw_model.opt
+    assert not int(opt.disableflags) & int(mjw.DisableBit.WARMSTART)
+    assert (opt.iterations, opt.ls_iterations) == (10, 20)
+    assert int(opt.solver) == int(mjw.SolverType.NEWTON) and int(opt.cone) == int(mjw.ConeType.PYRAMIDAL)
+
+    cfg = SimConfig(num_worlds=1, wheel_model="sphere", device="cpu", solver_iterations=4, ls_iterations=6,
+                    solver="cg", cone="elliptic", tolerance=1e-5, ls_tolerance=0.05, warm_start=False)
+    opt = SkateSimulator(cfg).solver.mjw_model.opt
+    assert int(opt.disableflags) & int(mjw.DisableBit.WARMSTART)
+    assert (opt.iterations, opt.ls_iterations) == (4, 6)
+    assert int(opt.solver) == int(mjw.SolverType.CG) and int(opt.cone) == int(mjw.ConeType.ELLIPTIC)
+    assert opt.tolerance.numpy()[0] == pytest.approx(1e-5)
+    assert opt.ls_tolerance.numpy()[0] == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("cone", "round", "SimConfig.cone"),
+        ("solver", "pgs", "SimConfig.solver"),
+        ("solver_iterations", 0, "solver_iterations"),
+        ("tolerance", 0.0, "SimConfig.tolerance"),
+        ("njmax", 0, "SimConfig.njmax"),
+    ],
+)
+def test_bad_solver_option_names_itself(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        SkateSimulator(SimConfig(num_worlds=1, wheel_model="sphere", device="cpu", **{field: value}))
