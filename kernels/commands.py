@@ -15,12 +15,17 @@ Evaluation override (shared by all worlds; device arrays, so switching needs no 
 through up to ``MAX_PROFILE_KNOTS`` knots (times strictly increasing, held constant outside the first/last
 knot). ``OVERRIDE_NONE`` = the gait's own sampling.
 
-Random numbers: ``world_rng(seed, counter[0], world)``; the wrapper advances ``counter [1]`` on the device.
+A reset world draws its new episode's first sample *at the reset* (``launch_draw_reset_commands``, period 0,
+``command`` = its value at t = 0), before the env samples its initial state: reference-state initialisation
+picks a reference frame whose forward speed agrees with that command (kernels/resets.py).
+
+Random numbers: ``world_rng(seed, counter[0], world)``; the wrappers advance ``counter [1]`` on the device.
 
 Public API: ``CommandMode``, ``CommandOverride``, ``CommandParams``/``make_command_params(...)``,
 ``CommandState.allocate(num_worlds, device)`` with ``set_fixed_override``, ``set_profile_override``,
-``clear_override``; ``launch_reset_commands(state, reset_mask, device)``; ``launch_update_commands(params,
-state, episode_time, seed, counter, command, device)``; ``command_profile_value(times, values, t)``
+``clear_override``; ``launch_reset_commands(state, reset_mask, device)``; ``launch_draw_reset_commands(params,
+state, reset_mask, seed, counter, command, device)``; ``launch_update_commands(params, state, episode_time, seed,
+counter, command, device)``; ``command_profile_value(times, values, t)``
 (NumPy reference of the profile override).
 """
 
@@ -177,6 +182,31 @@ def profile_value(times: wp.array[float], values: wp.array[wp.vec3], count: int,
     return values[count - 1]
 
 
+@wp.func
+def command_value(
+    params: CommandParams,
+    sample: wp.vec3,
+    t: float,
+    index: int,
+    override_mode: int,
+    override_fixed: wp.vec3,
+    profile_times: wp.array[float],
+    profile_values: wp.array[wp.vec3],
+    profile_count: int,
+) -> wp.vec3:
+    """The command at episode time ``t`` in period ``index`` with this period's ``sample`` (module docstring)."""
+    value = sample
+    if params.mode == 0:
+        tau = t - float(index) * params.period
+        if tau < params.start_hold or tau >= params.period - params.stop_hold:
+            value = wp.vec3(0.0)
+    if override_mode == 1:
+        value = override_fixed
+    elif override_mode == 2:
+        value = profile_value(profile_times, profile_values, profile_count, t)
+    return value
+
+
 @wp.kernel
 def update_commands_kernel(
     params: CommandParams,
@@ -200,17 +230,35 @@ def update_commands_kernel(
     if index != period_index[world]:
         sample[world] = sample_command(params, world_rng(seed, counter[0], world))
         period_index[world] = index
-    value = sample[world]
-    if params.mode == 0:
-        tau = t - float(index) * params.period
-        if tau < params.start_hold or tau >= params.period - params.stop_hold:
-            value = wp.vec3(0.0)
-    mode = override_mode[0]
-    if mode == 1:
-        value = override_fixed[world]
-    elif mode == 2:
-        value = profile_value(profile_times, profile_values, profile_count[0], t)
-    command[world] = value
+    command[world] = command_value(params, sample[world], t, index, override_mode[0], override_fixed[world],
+                                   profile_times, profile_values, profile_count[0])
+
+
+@wp.kernel
+def draw_reset_commands_kernel(
+    params: CommandParams,
+    reset_mask: wp.array[wp.int32],
+    seed: int,
+    counter: wp.array[wp.int32],
+    override_mode: wp.array[wp.int32],
+    override_fixed: wp.array[wp.vec3],
+    profile_times: wp.array[float],
+    profile_values: wp.array[wp.vec3],
+    profile_count: wp.array[wp.int32],
+    # outputs
+    sample: wp.array[wp.vec3],
+    period_index: wp.array[wp.int32],
+    command: wp.array[wp.vec3],
+):
+    """Draw the masked worlds' first sample (period 0) and write their command at episode time 0."""
+    world = wp.tid()
+    if reset_mask[world] == 0:
+        return
+    first = sample_command(params, world_rng(seed, counter[0], world))
+    sample[world] = first
+    period_index[world] = 0
+    command[world] = command_value(params, first, 0.0, 0, override_mode[0], override_fixed[world], profile_times,
+                                   profile_values, profile_count[0])
 
 
 @wp.kernel
@@ -229,6 +277,28 @@ def launch_reset_commands(state: CommandState, reset_mask: wp.array, device: wp.
     """Mark the masked worlds (``reset_mask [W]`` int32) for a fresh sample."""
     wp.launch(reset_commands_kernel, dim=state.period_index.shape[0], inputs=[reset_mask],
               outputs=[state.period_index], device=device)
+
+
+def launch_draw_reset_commands(
+    params: CommandParams,
+    state: CommandState,
+    reset_mask: wp.array,
+    seed: int,
+    counter: wp.array,
+    command: wp.array,
+    device: wp.context.Devicelike = None,
+) -> None:
+    """Start the masked worlds' (``reset_mask [W]`` int32) new episode: draw its first sample and write
+    ``command [W]`` at t = 0, so the reset can choose an initial state that agrees with it; advance ``counter``."""
+    wp.launch(
+        draw_reset_commands_kernel,
+        dim=command.shape[0],
+        inputs=[params, reset_mask, int(seed), counter, state.override_mode, state.override_fixed,
+                state.profile_times, state.profile_values, state.profile_count],
+        outputs=[state.sample, state.period_index, command],
+        device=device,
+    )
+    launch_advance_counter(counter, device=device)
 
 
 def launch_update_commands(

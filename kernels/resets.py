@@ -3,11 +3,17 @@
 For each world in ``done`` (``wp.randf`` on ``world_rng(seed, counter, world)``, called inline so a captured
 graph replays fresh draws):
 
-- with probability ``reference_fraction`` (and a dataset present): reference-state initialisation from a uniformly
-  drawn AMP window of the gait's motion dataset. The world starts at that window's newest frame: root height,
-  orientation and world velocities, 23 joint positions/velocities, at x = y = 0; every wheel spins at the
-  reference's forward speed over the wheel radius (the first contact must not skid). ``reference_window[world]``
-  keeps the window index so the env can prefill the AMP history with it (``copy_reference_windows_kernel``).
+- with probability ``reference_fraction`` (and a dataset present): reference-state initialisation from an AMP
+  window of the gait's motion dataset **whose forward speed agrees with the world's command** for the new
+  episode (``command [W]``, drawn before this kernel runs): uniformly among the windows whose newest frame's
+  heading-frame forward speed lies within ``speed_tolerance`` of v_x^cmd; when no window does, among those
+  within ``speed_tolerance`` of the nearest available speed (a command below the slowest frames starts from the
+  slowest frames, one above the fastest from the fastest). A zero command (every Pump episode, which starts with
+  its 2 s standing hold; Push with v_x^cmd near 0) therefore starts from standing frames. The world starts at
+  that window's newest frame: root height, orientation and world velocities, 23 joint positions/velocities, at
+  x = y = 0; every wheel spins at the reference's forward speed over the wheel radius (the first contact must
+  not skid). ``reference_window[world]`` keeps the window index so the env can prefill the AMP history with it
+  (``copy_reference_windows_kernel``).
 - otherwise the default skating crouch: height ``default_height``, yaw U(±yaw_range/2), every joint
   U(±joint_noise/2) around the default pose, at rest (``reference_window = -1``).
 
@@ -37,6 +43,10 @@ class ReferenceMotion:
     joint_vel: wp.array2d[float]
     window_end: wp.array[wp.int32]
     """Frame index of each window's newest frame."""
+    speed_order: wp.array[wp.int32]
+    """Window indices sorted by ``sorted_speed`` (ascending)."""
+    sorted_speed: wp.array[float]
+    """[m/s] heading-frame forward speed of each window's newest frame, ascending (``speed_order`` order)."""
     amp_windows: wp.array3d[float]
     """[N, window length, frame size], oldest frame first."""
     num_windows: int
@@ -57,22 +67,33 @@ class ResetParams:
     """Probability that a resetting world starts from the motion dataset."""
     wheel_radius: float
     """[m]."""
+    speed_tolerance: float
+    """[m/s] reference frames within this of the commanded forward speed are candidates."""
 
 
 def make_reset_params(
-    *, default_height: float, yaw_range: float, joint_noise: float, reference_fraction: float, wheel_radius: float
+    *,
+    default_height: float,
+    yaw_range: float,
+    joint_noise: float,
+    reference_fraction: float,
+    wheel_radius: float,
+    speed_tolerance: float = 0.05,
 ) -> ResetParams:
-    """Fill ``ResetParams``; the fraction must lie in [0, 1] and the widths be >= 0."""
+    """Fill ``ResetParams``; the fraction must lie in [0, 1], the widths be >= 0 and the tolerance > 0."""
     if not 0.0 <= reference_fraction <= 1.0:
         raise ValueError(f"reference_fraction must lie in [0, 1], got {reference_fraction}")
     if yaw_range < 0.0 or joint_noise < 0.0:
         raise ValueError(f"yaw_range and joint_noise must be >= 0, got {yaw_range}, {joint_noise}")
+    if not speed_tolerance > 0.0:
+        raise ValueError(f"speed_tolerance must be > 0 [m/s], got {speed_tolerance}")
     params = ResetParams()
     params.default_height = float(default_height)
     params.yaw_range = float(yaw_range)
     params.joint_noise = float(joint_noise)
     params.reference_fraction = float(reference_fraction)
     params.wheel_radius = float(wheel_radius)
+    params.speed_tolerance = float(speed_tolerance)
     return params
 
 
@@ -88,6 +109,8 @@ def make_reference_motion(dataset, device) -> ReferenceMotion:
         motion.joint_pos = wp.zeros((1, NUM_BODY_JOINTS), dtype=float, device=device)
         motion.joint_vel = wp.zeros((1, NUM_BODY_JOINTS), dtype=float, device=device)
         motion.window_end = wp.zeros(1, dtype=wp.int32, device=device)
+        motion.speed_order = wp.zeros(1, dtype=wp.int32, device=device)
+        motion.sorted_speed = wp.zeros(1, dtype=float, device=device)
         motion.amp_windows = wp.zeros((1, 1, 1), dtype=float, device=device)
         motion.num_windows = 0
         return motion
@@ -99,14 +122,53 @@ def make_reference_motion(dataset, device) -> ReferenceMotion:
     motion.joint_pos = wp.from_torch(states["joint_pos"].contiguous())
     motion.joint_vel = wp.from_torch(states["joint_vel"].contiguous())
     motion.window_end = wp.from_torch(dataset.window_end.int())  # the dataset keeps int64 indices: an int32 copy
+    # built once, at env construction: windows sorted by the forward speed of their newest frame
+    speed = dataset.window_forward_speed.detach().float().cpu().numpy()
+    if not np.all(np.isfinite(speed)):
+        raise ValueError(f"motion dataset {dataset.source!r}: non-finite forward speed in {np.sum(~np.isfinite(speed))}"
+                         " windows")
+    order = np.argsort(speed, kind="stable").astype(np.int32)
+    motion.speed_order = wp.array(order, dtype=wp.int32, device=device)
+    motion.sorted_speed = wp.array(speed[order], dtype=float, device=device)
     motion.amp_windows = wp.from_torch(dataset.amp_windows.view(-1, AMP_WINDOW_LENGTH, AMP_FRAME_SIZE).contiguous())
     motion.num_windows = int(dataset.num_windows)
     return motion
 
 
+@wp.func
+def count_below(values: wp.array[float], count: int, x: float) -> int:
+    """Number of entries of the ascending ``values[:count]`` that are < ``x`` (binary search)."""
+    lo = int(0)
+    hi = count
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if values[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@wp.func
+def draw_window_near_speed(motion: ReferenceMotion, speed: float, tolerance: float, rng: wp.uint32) -> int:
+    """A uniform draw among the windows within ``tolerance`` of ``speed`` [m/s], else of the nearest speed."""
+    n = motion.num_windows
+    lo = count_below(motion.sorted_speed, n, speed - tolerance)
+    hi = count_below(motion.sorted_speed, n, speed + tolerance)
+    if hi <= lo:  # no window that close: centre the band on the nearest speed the dataset has
+        above = wp.min(lo, n - 1)
+        nearest = motion.sorted_speed[above]
+        if above > 0 and speed - motion.sorted_speed[above - 1] < nearest - speed:
+            nearest = motion.sorted_speed[above - 1]
+        lo = count_below(motion.sorted_speed, n, nearest - tolerance)
+        hi = wp.max(count_below(motion.sorted_speed, n, nearest + tolerance), lo + 1)
+    return motion.speed_order[wp.randi(rng, lo, hi)]
+
+
 @wp.kernel
 def sample_reset_states_kernel(
     done: wp.array[wp.int32],
+    command: wp.array[wp.vec3],
     params: ResetParams,
     motion: ReferenceMotion,
     default_joint_pos: wp.array[float],
@@ -138,7 +200,7 @@ def sample_reset_states_kernel(
     rng = world_rng(seed, counter[0], world)
     use_reference = wp.randf(rng) < params.reference_fraction
     if motion.num_windows > 0 and use_reference:
-        window = wp.randi(rng, 0, motion.num_windows)
+        window = draw_window_near_speed(motion, command[world][0], params.speed_tolerance, rng)
         frame = motion.window_end[window]
         q = motion.root_quat[frame]
         v = motion.root_lin_vel[frame]

@@ -17,9 +17,12 @@ Nothing in ``step`` reads device memory on the host; logging values are device t
 Rewards are sanitized (non-finite → 0) and summed per episode on the device; the per-step log vector is built by
 ``kernels/episode.py``.
 
-Resets (``kernels/resets.py``, drawn on the device): a fraction ``reference_init_fraction`` (0.8) of resetting
-worlds start from a random frame of the gait's motion dataset (root pose, velocities, joints; their AMP history
-is prefilled with the reference window), the rest from the default crouch with small noise. "Simulation step"
+Resets (``kernels/resets.py``, drawn on the device): a resetting world first draws its new episode's command
+(``commands.launch_draw_reset_commands``); then a fraction ``reference_init_fraction`` (0.8) of resetting worlds
+start from a frame of the gait's motion dataset whose forward speed agrees with that command (within
+``reference_speed_tolerance``, else the nearest speed the dataset has: a zero command — every Pump episode, Push
+with v_x^cmd = 0 — starts from standing frames; root pose, velocities, joints; their AMP history is prefilled
+with the reference window), the rest from the default crouch at rest with small noise. "Simulation step"
 for the curricula = one call of ``step`` (all worlds share the counter).
 """
 
@@ -82,6 +85,7 @@ class SkateEnv(VecEnv):
         seed: int = 0,
         motion=None,
         reference_init_fraction: float = 0.8,
+        reference_speed_tolerance: float = 0.05,
         sim_cfg: SimConfig | None = None,
     ):
         self.cfg = cfg
@@ -102,6 +106,8 @@ class SkateEnv(VecEnv):
         self.max_episode_length = int(math.ceil(cfg.episode_length / self.dt))
         self.motion = motion
         self.reference_init_fraction = reference_init_fraction if motion is not None else 0.0
+        self.reference_speed_tolerance = reference_speed_tolerance
+        """[m/s] reference-state starts use frames within this of the commanded forward speed."""
         self._solver_reset_mask = wp.zeros(num_envs + 1, dtype=wp.bool, device=self.sim.device)
         """Newton's reset mask has one extra slot (the global world) that stays false."""
         self._reference_window = wp.full(num_envs, -1, dtype=wp.int32, device=self.sim.device)
@@ -206,6 +212,7 @@ class SkateEnv(VecEnv):
             joint_noise=0.1,
             reference_fraction=self.reference_init_fraction,
             wheel_radius=skate.wheel_radius,
+            speed_tolerance=self.reference_speed_tolerance,
         )
         self.reference_motion = resets.make_reference_motion(self.motion, dev)
 
@@ -467,12 +474,17 @@ class SkateEnv(VecEnv):
         )
 
     def _reset_done_worlds(self) -> None:
-        """Reset the worlds flagged in ``buf.done`` (masked kernels; no host sync)."""
+        """Reset the worlds flagged in ``buf.done`` (masked kernels; no host sync).
+
+        The new episode's command is drawn first: the reference-state start is chosen to agree with it."""
         b, s, dev = self.buf, self.sim.buffers, self.wp_device
+        commands.launch_draw_reset_commands(
+            self.command_params, self.command_state, b.done, self.seed + 1, b.command_counter, b.command, device=dev
+        )
         wp.launch(
             resets.sample_reset_states_kernel,
             dim=self.num_envs,
-            inputs=[b.done, self.reset_params, self.reference_motion, self._default_pos23, self.seed + 4,
+            inputs=[b.done, b.command, self.reset_params, self.reference_motion, self._default_pos23, self.seed + 4,
                     b.reset_counter, int(self.randomize)],
             outputs=[s.reset_mask, self._solver_reset_mask, self._randomization_pending, s.reset_root_pos,
                      s.reset_root_quat, s.reset_root_lin_vel, s.reset_root_ang_vel, s.reset_joint_pos,
@@ -497,7 +509,6 @@ class SkateEnv(VecEnv):
         )
         filters.launch_reset_velocity_filters(self.frame, self.filters, b.done, device=dev)
         reward_state.launch_reset_reward_state(self.frame, self.reward_state, b.done, device=dev)
-        commands.launch_reset_commands(self.command_state, b.done, device=dev)
 
     def _apply_pending_randomization(self) -> None:
         """Domain randomization of the worlds that reset since the last batch (host-side: ``notify_model_changed``

@@ -137,3 +137,28 @@ def test_reference_state_initialisation_starts_from_dataset_frames():
                                atol=1e-5)
     np.testing.assert_allclose(env.sim.buffers.joint_pos.numpy(), dataset.states["joint_pos"].numpy()[frames],
                                atol=1e-5)
+
+
+def _heading_speed(quat_xyzw: np.ndarray, lin_vel_w: np.ndarray) -> np.ndarray:
+    x, y, z, w = quat_xyzw.T
+    heading = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return lin_vel_w[:, 0] * np.cos(heading) + lin_vel_w[:, 1] * np.sin(heading)
+
+
+def test_reference_start_agrees_with_the_command_and_its_velocities_read_back():
+    dataset = MotionDataset(default_dataset_path("push"), device="cpu", seed=0)
+    env = SkateEnv(GAITS["push"](), num_envs=8, device="cpu", seed=5, motion=dataset, reference_init_fraction=1.0)
+    s = env.sim.buffers
+    for speed in (0.0, 1.0):
+        env.set_command((speed, 0.0, 0.0))
+        env.reset()  # the reset draws each world's command first, then a reference frame that agrees with it
+        np.testing.assert_allclose(env.buf.command.numpy()[:, 0], speed)
+        frames = dataset.window_end.numpy()[env._reference_window.numpy()]
+        states = {k: v.numpy()[frames] for k, v in dataset.states.items()}
+        reference_speed = _heading_speed(states["root_quat_xyzw"], states["root_lin_vel_w"])
+        assert np.all(np.abs(reference_speed - speed) <= env.reference_speed_tolerance + 1e-6), reference_speed
+        # the simulator reads back the reference's root velocities (Newton's free joint wants the COM velocity)
+        np.testing.assert_allclose(s.root_lin_vel_w.numpy(), states["root_lin_vel_w"], atol=1e-4)
+        np.testing.assert_allclose(s.root_ang_vel_w.numpy(), states["root_ang_vel_w"], atol=1e-4)
+    assert np.abs(states["root_ang_vel_w"]).max() > 0.05  # the moving frames turn: the COM term matters
+    env.set_command()

@@ -104,3 +104,25 @@ def test_fixed_override_per_world(device):
     np.testing.assert_allclose(command.numpy(), per_world)
     with pytest.raises(ValueError, match=r"need 3 or \[3, 3\] finite values"):
         state.set_fixed_override(np.zeros((2, 3)))
+
+
+def test_draw_at_reset_gives_the_new_episodes_first_command(device):
+    run = _Runner("push", 8, device)
+    first = run.at(5.0)
+    mask = np.array([1, 0, 0, 1, 0, 0, 0, 1], dtype=np.int32)
+    cmd.launch_draw_reset_commands(run.params, run.state, wp.array(mask, device=device), 11, run.counter,
+                                   run.command, device=device)
+    drawn = run.command.numpy().copy()
+    reset = mask == 1
+    assert np.all(drawn[reset, 0] != first[reset, 0]) and np.all((drawn[reset, 0] >= 0) & (drawn[reset, 0] <= 2))
+    np.testing.assert_array_equal(drawn[~reset], first[~reset])  # other worlds untouched
+    # the next update at t = 0 keeps the drawn sample (it is period 0's), the others keep theirs at t = 5
+    times = np.where(reset, 0.0, 5.0).astype(np.float32)
+    cmd.launch_update_commands(run.params, run.state, wp.array(times, device=device), 11, run.counter, run.command,
+                               device=device)
+    np.testing.assert_array_equal(run.command.numpy(), drawn)
+    pump = _Runner("pump", 8, device)
+    pump.at(5.0)
+    cmd.launch_draw_reset_commands(pump.params, pump.state, wp.array(mask, device=device), 11, pump.counter,
+                                   pump.command, device=device)
+    np.testing.assert_array_equal(pump.command.numpy()[reset], 0.0)  # every Pump episode starts standing

@@ -1,4 +1,5 @@
-"""kernels/resets.py: reset worlds get reference frames or the noisy default crouch; other worlds are untouched."""
+"""kernels/resets.py: reset worlds get reference frames that agree with their command, or the noisy default crouch;
+other worlds are untouched."""
 
 from __future__ import annotations
 
@@ -35,14 +36,19 @@ def _outputs(device):
     )
 
 
-def _sample(device, motion_source, *, fraction, done, counter=0, mark=1):
+def _sample(device, motion_source, *, fraction, done, counter=0, mark=1, command_x=None, tolerance=0.05):
     params = resets.make_reset_params(default_height=0.62, yaw_range=0.2, joint_noise=0.1,
-                                      reference_fraction=fraction, wheel_radius=0.032)
+                                      reference_fraction=fraction, wheel_radius=0.032, speed_tolerance=tolerance)
     motion = resets.make_reference_motion(motion_source, device)
     default = np.linspace(-0.5, 0.5, 23).astype(np.float32)
+    if command_x is None:  # spread over the Pump command range
+        command_x = np.random.default_rng(counter).uniform(0.0, 0.7, WORLDS)
+    command = np.zeros((WORLDS, 3), np.float32)
+    command[:, 0] = command_x
     out = _outputs(device)
     wp.launch(resets.sample_reset_states_kernel, dim=WORLDS,
-              inputs=[wp.array(done, dtype=wp.int32, device=device), params, motion,
+              inputs=[wp.array(done, dtype=wp.int32, device=device), wp.array(command, dtype=wp.vec3, device=device),
+                      params, motion,
                       wp.array(default, dtype=float, device=device), 11,
                       wp.array([counter], dtype=wp.int32, device=device), mark],
               outputs=list(out.values()), device=device)
@@ -105,7 +111,7 @@ def test_fraction_extremes_missing_dataset_and_fresh_draws(dataset):
     all_ref, _ = _sample("cpu", dataset, fraction=1.0, done=done)
     assert np.all(all_ref["reference_window"] >= 0)
     assert np.all(all_ref["reference_window"] < dataset.num_windows)
-    assert len(np.unique(all_ref["reference_window"])) > WORLDS // 2  # uniform over ~1500 windows
+    assert len(np.unique(all_ref["reference_window"])) > WORLDS // 2  # spread over ~4000 windows
     none_ref, _ = _sample("cpu", dataset, fraction=0.0, done=done)
     assert np.all(none_ref["reference_window"] == -1)
     no_data, _ = _sample("cpu", None, fraction=1.0, done=done, mark=0)
@@ -138,3 +144,73 @@ def test_bad_parameters_are_rejected():
     with pytest.raises(ValueError, match="must be >= 0"):
         resets.make_reset_params(default_height=0.6, yaw_range=-0.2, joint_noise=0.1, reference_fraction=0.5,
                                  wheel_radius=0.032)
+
+
+def _forward_speed(states: dict[str, np.ndarray], frames: np.ndarray) -> np.ndarray:
+    x, y, z, w = states["root_quat_xyzw"][frames].T
+    heading = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    v = states["root_lin_vel_w"][frames]
+    return v[:, 0] * np.cos(heading) + v[:, 1] * np.sin(heading)
+
+
+def _synthetic_dataset(tmp_path, speed_of_frame) -> MotionDataset:
+    """The shipped Pump file with each frame's root velocity replaced by ``speed_of_frame(index)`` along its
+    heading (a real ``MotionDataset``; speeds in controlled buckets)."""
+    with np.load(default_dataset_path("pump"), allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    x, y, z, w = arrays["root_quat_xyzw"].T
+    heading = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    speed = speed_of_frame(np.arange(len(heading)))
+    arrays["root_lin_vel_w"] = np.stack([speed * np.cos(heading), speed * np.sin(heading),
+                                         np.zeros_like(speed)], axis=1).astype(np.float32)
+    path = tmp_path / "synthetic.npz"
+    np.savez(path, **arrays)
+    return MotionDataset(path, device="cpu", seed=0)
+
+
+def _reference_speeds(dataset, out) -> np.ndarray:
+    states = {k: v.numpy() for k, v in dataset.states.items()}
+    window = out["reference_window"]
+    assert np.all(window >= 0)
+    return _forward_speed(states, dataset.window_end.numpy()[window])
+
+
+def test_reference_start_agrees_with_the_command(tmp_path):
+    # three speed buckets, 0 (standing), 0.5 and 1.2 m/s, each with +-0.02 m/s of spread
+    bucket = lambda i: np.array([0.0, 0.5, 1.2])[i % 3] + 0.02 * np.sin(i)  # noqa: E731
+    dataset = _synthetic_dataset(tmp_path, bucket)
+    done = np.ones(WORLDS, np.int32)
+    command_x = np.array([0.0, 0.5, 0.52, 2.0, 0.3, 0.9], np.float32)[np.arange(WORLDS) % 6]
+    out, _ = _sample("cpu", dataset, fraction=1.0, done=done, command_x=command_x, tolerance=0.05)
+    speed = _reference_speeds(dataset, out)
+    zero = command_x == 0.0
+    assert np.all(np.abs(speed[zero]) <= 0.02 + 1e-6)  # a zero command starts from standing frames
+    near = (command_x == 0.5) | (command_x == 0.52)
+    assert np.all(np.abs(speed[near] - command_x[near]) <= 0.05 + 1e-6)
+    # nothing within tolerance: the band around the nearest speed the dataset has
+    np.testing.assert_array_less(1.2 - 0.02 - 1e-6, speed[command_x == 2.0])  # fastest bucket
+    assert np.all(np.abs(speed[command_x == 0.3] - 0.5) <= 0.02 + 1e-6)  # 0.5 is nearer than 0
+    assert np.all(np.abs(speed[command_x == 0.9] - 1.2) <= 0.02 + 1e-6)  # 1.2 is nearer than 0.5
+    assert len(np.unique(out["reference_window"][zero])) > zero.sum() // 2  # uniform within the bucket
+
+
+def test_zero_command_without_standing_frames_starts_from_the_slowest(tmp_path):
+    dataset = _synthetic_dataset(tmp_path, lambda i: 0.3 + 0.4 * (i % 7) / 6.0)  # 0.3 .. 0.7 m/s, no standing
+    out, _ = _sample("cpu", dataset, fraction=1.0, done=np.ones(WORLDS, np.int32),
+                     command_x=np.zeros(WORLDS, np.float32), tolerance=0.05)
+    speed = _reference_speeds(dataset, out)
+    np.testing.assert_allclose(speed, 0.3, atol=1e-5)  # the slowest bucket, never a faster one
+
+
+def test_shipped_datasets_start_zero_commands_standing():
+    for gait in ("pump", "push"):
+        dataset = MotionDataset(default_dataset_path(gait), device="cpu", seed=0)
+        out, _ = _sample("cpu", dataset, fraction=1.0, done=np.ones(WORLDS, np.int32),
+                         command_x=np.zeros(WORLDS, np.float32))
+        assert np.abs(_reference_speeds(dataset, out)).max() <= 0.05 + 1e-6, gait
+
+
+def test_speed_tolerance_must_be_positive():
+    with pytest.raises(ValueError, match="speed_tolerance must be > 0"):
+        resets.make_reset_params(default_height=0.6, yaw_range=0.2, joint_noise=0.1, reference_fraction=0.5,
+                                 wheel_radius=0.032, speed_tolerance=0.0)
