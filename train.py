@@ -26,7 +26,8 @@ def main(argv: list[str]) -> None:
     if device == "cpu" and int(os.environ.get("RANK", "0")) == 0 and (args.num_envs is None
                                                                        or args.max_iterations is None):
         say(f"CPU run: {args.num_envs or training.CPU_DEFAULT_ENVS} envs x "
-            f"{args.max_iterations or training.CPU_DEFAULT_ITERATIONS} iterations by default (a smoke-size run; "
+            f"{args.max_iterations or training.CPU_DEFAULT_ITERATIONS} iterations (CPU defaults: "
+            f"{training.CPU_DEFAULT_ENVS} envs, {training.CPU_DEFAULT_ITERATIONS} iterations, a smoke-size run; "
             "rsl-rl prints an ETA after every iteration). The paper's size is --num-envs 4096 --max-iterations "
             "30000, on a GPU.")
     args.run_name = args.run_name or datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
