@@ -65,7 +65,8 @@ class RobotLayout:
     shape_wheel: np.ndarray
     """[shapes_per_world] wheel slot 0..7 of each shape, -1 for non-wheel shapes."""
     shape_is_collider: np.ndarray
-    """[shapes_per_world] whether the shape collides."""
+    """[shapes_per_world] whether the asset authors the shape as a collider (``build_model(wheels_only=True)``
+    turns the non-wheel ones off in the model; the simulator then height-tests them against the ground)."""
     body_names: tuple[str, ...]
 
 
@@ -188,11 +189,18 @@ def build_model(
     device: str | None = None,
     usd_path: Path | str = DEFAULT_USD_PATH,
     ground_friction: float = GROUND_FRICTION,
+    wheels_only: bool = False,
 ) -> tuple[newton.Model, RobotLayout]:
-    """Replicate the robot into ``num_worlds`` separate worlds, add the ground, finalize on ``device``."""
+    """Replicate the robot into ``num_worlds`` separate worlds, add the ground, finalize on ``device``.
+
+    ``wheels_only``: only the wheel shapes collide (with the ground; self-collision is off anyway)."""
     if num_worlds < 1:
         raise ValueError(f"num_worlds must be >= 1, got {num_worlds}")
     robot, layout = load_robot_builder(wheel_model, usd_path)
+    if wheels_only:
+        collide = int(newton.ShapeFlags.COLLIDE_SHAPES)
+        for shape in np.flatnonzero(layout.shape_is_collider & (layout.shape_wheel < 0)):
+            robot.shape_flags[shape] = int(robot.shape_flags[shape]) & ~collide
     scene = newton.ModelBuilder()
     newton.solvers.SolverMuJoCo.register_custom_attributes(scene)
     scene.replicate(robot, num_worlds)

@@ -48,10 +48,16 @@ MEASURED_MAX_CONTACTS = {
 reset up to five slices per wheel touch while the contact settles, then three (6 points per wheel)."""
 FALLEN_ROBOT_CONTACTS = 24
 """Head, trunk, arms, shins and foot boxes lying on the floor."""
+GROUND_CONTACTS = ("all", "wheels")
+"""``SimConfig.ground_contacts`` choices."""
+GROUND_PROBE_HEIGHT = 0.0
+"""[m] A non-wheel shape whose lowest point is below this height touches the ground (``ground_contacts="wheels"``);
+0 is the plane itself, as a solver contact with zero margin."""
 
 
-def contact_capacity(model: WheelModel) -> int:
-    """``nconmax`` per world: measured maximum × 1.5 plus a fallen robot's link contacts."""
+def contact_capacity(model: WheelModel, *, wheels_only: bool = False) -> int:
+    """``nconmax`` per world: measured maximum × 1.5, plus a fallen robot's link contacts unless only the wheels
+    collide with the ground."""
     key = str(model)
     if key in MEASURED_MAX_CONTACTS:
         measured = MEASURED_MAX_CONTACTS[key]
@@ -59,7 +65,7 @@ def contact_capacity(model: WheelModel) -> int:
         measured = NUM_WHEELS * 2 * min(model.slices, 5)
     else:
         raise ValueError(f"no contact measurement for wheel model {model}")
-    return int(1.5 * measured) + FALLEN_ROBOT_CONTACTS
+    return int(1.5 * measured) + (0 if wheels_only else FALLEN_ROBOT_CONTACTS)
 
 
 @dataclass(kw_only=True)
@@ -90,6 +96,11 @@ class SimConfig:
     """Line-search tolerance; ``None`` keeps MuJoCo's default (0.01)."""
     warm_start: bool = True
     """Start each solve from the previous step's accelerations (MuJoCo's ``warmstart`` flag)."""
+    ground_contacts: str = "all"
+    """Which shapes the solver collides with the ground: ``all`` collision shapes, or only the ``wheels``; then
+    the other shapes' ground touch (``buffers.nonwheel_contact``) is a height test of their geometry
+    (``probe_ground_touch_kernel``) and they pass through the floor, which is fine for bodies whose touch ends
+    the episode or is penalized, and saves the solver their contacts."""
     nconmax: int | None = None
     """Contacts per world; ``None`` uses ``contact_capacity(wheel_model)``."""
     njmax: int | None = None
@@ -255,6 +266,45 @@ def accumulate_ground_contacts_kernel(
         wp.atomic_add(nonwheel_contact, world, 1.0)
 
 
+@wp.func
+def shape_lowest_z(geo_type: int, scale: wp.vec3, pose: wp.transform) -> float:
+    """Lowest world z [m] of a sphere, box, capsule or cylinder (Newton: axis local z, scale = radius, half height)."""
+    p = wp.transform_get_translation(pose)
+    rotation = wp.transform_get_rotation(pose)
+    ex = wp.quat_rotate(rotation, wp.vec3(1.0, 0.0, 0.0))
+    ey = wp.quat_rotate(rotation, wp.vec3(0.0, 1.0, 0.0))
+    ez = wp.quat_rotate(rotation, wp.vec3(0.0, 0.0, 1.0))
+    drop = scale[0]  # sphere
+    if geo_type == int(newton.GeoType.BOX):
+        drop = wp.abs(ex[2]) * scale[0] + wp.abs(ey[2]) * scale[1] + wp.abs(ez[2]) * scale[2]
+    elif geo_type == int(newton.GeoType.CAPSULE):
+        drop = wp.abs(ez[2]) * scale[1] + scale[0]
+    elif geo_type == int(newton.GeoType.CYLINDER):
+        drop = wp.abs(ez[2]) * scale[1] + scale[0] * wp.sqrt(wp.max(1.0 - ez[2] * ez[2], 0.0))
+    return p[2] - drop
+
+
+@wp.kernel
+def probe_ground_touch_kernel(
+    body_q: wp.array[wp.transform],
+    shape_body: wp.array[wp.int32],
+    shape_transform: wp.array[wp.transform],
+    shape_type: wp.array[wp.int32],
+    shape_scale: wp.array[wp.vec3],
+    probe_shapes: wp.array[wp.int32],
+    shapes_per_world: int,
+    ground_height: float,
+    # output
+    nonwheel_contact: wp.array[float],
+):
+    """Count the probe shapes of each world whose lowest point is below ``ground_height`` (ground touch)."""
+    world, k = wp.tid()
+    shape = world * shapes_per_world + probe_shapes[k]
+    pose = wp.transform_multiply(body_q[shape_body[shape]], shape_transform[shape])
+    if shape_lowest_z(shape_type[shape], shape_scale[shape], pose) < ground_height:
+        wp.atomic_add(nonwheel_contact, world, 1.0)
+
+
 @wp.kernel
 def threshold_wheel_contacts_kernel(
     wheel_normal_force: wp.array2d[float],
@@ -382,11 +432,14 @@ class SkateSimulator:
             device=cfg.device,
             usd_path=cfg.usd_path,
             ground_friction=cfg.ground_friction,
+            wheels_only=cfg.ground_contacts == "wheels",
         )
         self.device = self.model.device
         self.num_worlds = cfg.num_worlds
         self.use_newton_contacts = self.wheel_model.kind is WheelModelKind.BARREL
-        self.nconmax = cfg.nconmax or contact_capacity(self.wheel_model)
+        self.ground_probe = cfg.ground_contacts == "wheels"
+        """Non-wheel ground touch by height test instead of solver contacts."""
+        self.nconmax = cfg.nconmax or contact_capacity(self.wheel_model, wheels_only=self.ground_probe)
         # Rows per contact: normal + 2 × 2 pyramidal friction edges; plus joint limits of 23 joints.
         self.njmax = cfg.njmax or (5 * self.nconmax + 2 * NUM_BODY_JOINTS)
         self.solver = newton.solvers.SolverMuJoCo(
@@ -456,6 +509,9 @@ class SkateSimulator:
         self._key_point_offsets = wp.array(np.asarray(t1.KEY_POINT_OFFSETS), dtype=wp.vec3, device=dev)
         self._shape_wheel = wp.array(layout.shape_wheel, dtype=wp.int32, device=dev)
         self._robot_shape_count = layout.shapes_per_world * self.num_worlds
+        probes = np.flatnonzero(layout.shape_is_collider & (layout.shape_wheel < 0)).astype(np.int32)
+        self._probe_shapes = wp.array(probes, dtype=wp.int32, device=dev)
+        """Shapes (index in a world) whose ground touch is a height test when ``ground_probe``."""
 
     def default_joint_pos(self) -> np.ndarray:
         """Default skating crouch [23] in our joint order [rad]."""
@@ -670,6 +726,16 @@ class SkateSimulator:
             outputs=[b.wheel_normal_force, b.nonwheel_contact, b.contact_count],
             device=self.device,
         )
+        if self.ground_probe and self._probe_shapes.shape[0] > 0:
+            m = self.model
+            wp.launch(
+                probe_ground_touch_kernel,
+                dim=(self.num_worlds, self._probe_shapes.shape[0]),
+                inputs=[s.body_q, m.shape_body, m.shape_transform, m.shape_type, m.shape_scale, self._probe_shapes,
+                        lay.shapes_per_world, GROUND_PROBE_HEIGHT],
+                outputs=[b.nonwheel_contact],
+                device=self.device,
+            )
         wp.launch(
             threshold_wheel_contacts_kernel,
             dim=(self.num_worlds, NUM_WHEELS),
@@ -748,6 +814,8 @@ def _check_solver_options(cfg: SimConfig) -> None:
     """Raise ``ValueError`` naming the first bad solver option of ``cfg``."""
     if cfg.cone not in ("pyramidal", "elliptic"):
         raise ValueError(f"SimConfig.cone must be 'pyramidal' or 'elliptic', got {cfg.cone!r}")
+    if cfg.ground_contacts not in GROUND_CONTACTS:
+        raise ValueError(f"SimConfig.ground_contacts must be one of {GROUND_CONTACTS}, got {cfg.ground_contacts!r}")
     if cfg.solver not in ("newton", "cg"):
         raise ValueError(f"SimConfig.solver must be 'newton' or 'cg', got {cfg.solver!r}")
     if cfg.solver_iterations < 1 or cfg.ls_iterations < 1:
