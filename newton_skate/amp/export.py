@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,18 +65,21 @@ def export_policy(
     onnx_path = out_dir / ONNX_FILENAME
     (input_name,) = onnx_model.input_names
     (output_name,) = onnx_model.output_names
-    torch.onnx.export(
-        onnx_model,
-        (dummy,),
-        str(onnx_path),
-        export_params=True,
-        opset_version=18,
-        input_names=[input_name],
-        output_names=[output_name],
-        dynamic_shapes=({0: torch.export.Dim("batch")},),
-        external_data=False,
-        verbose=False,
-    )
+    with warnings.catch_warnings():
+        # torch's own exporter trips its pytree deprecation (LeafSpec) while copying the graph: not our code
+        warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+        torch.onnx.export(
+            onnx_model,
+            (dummy,),
+            str(onnx_path),
+            export_params=True,
+            opset_version=18,
+            input_names=[input_name],
+            output_names=[output_name],
+            dynamic_shapes=({0: torch.export.Dim("batch")},),
+            external_data=False,
+            verbose=False,
+        )
 
     description = {
         "file": ONNX_FILENAME,
