@@ -93,6 +93,6 @@ def test_train_cfg_dict_has_the_runner_keys(gait):
 
 
 def test_train_cfg_dict_dumps_to_yaml():
-    yaml = pytest.importorskip("yaml")  # PyYAML is not a project dependency
+    import yaml  # a project dependency (pyproject.toml)
     train_cfg = build_train_cfg(RUNNER_CFGS["push"]())
     assert yaml.safe_load(yaml.safe_dump(train_cfg)) == train_cfg
