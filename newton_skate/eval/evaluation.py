@@ -9,9 +9,11 @@ Choices:
 - Engine: Push Glide's velocity table is the paper's MuJoCo test, so ``--gait push`` runs the MuJoCo sim2sim
   by default (Newton first, then the exported policy in MuJoCo, reported side by side); Pump Glide defaults to
   Newton only. ``--engine newton`` / ``--engine mujoco`` choose explicitly.
-- Size: the full protocols (64 or 16 trials per command, 576 worlds for the Pump sweep) take hours on a CPU, so
-  on a CPU the default is one trial per command / grid cell at the protocols' full durations (a few minutes);
-  ``--full`` runs the paper's size anyway, ``--trials`` / ``--time-scale`` set it by hand.
+- Size: the full protocols (64 or 16 trials per command, 576 worlds for the Pump sweep, a 100 s long-horizon
+  run) take hours on a CPU, so on a CPU the default is a smoke-size check: one trial per command / grid cell and
+  every duration x 0.25 (20 s protocols become 5 s, the 100 s one 25 s), a few minutes on 2 cores. Its numbers
+  check the pipeline, not the policy; ``--full`` runs the paper's size anyway, ``--trials`` / ``--time-scale``
+  set either by hand.
 - Everything is validated before an environment is built; a run that fails or is interrupted before its first
   protocol finishes leaves no output folder, a later interruption writes the report of the finished protocols
   (``meta.interrupted``) and closes the recordings.
@@ -29,6 +31,8 @@ from newton_skate.eval.protocols import GAIT_PROTOCOLS, PROTOCOLS, ProtocolOptio
 
 CPU_DEFAULT_TRIALS = 1
 """Trials per command / grid cell on a CPU unless ``--full`` or ``--trials`` (the protocols' own: 64 or 16)."""
+CPU_DEFAULT_TIME_SCALE = 0.25
+"""Duration scale on a CPU unless ``--full`` or ``--time-scale`` (1 on a GPU)."""
 DEFAULT_ENGINES = {"pump": "newton", "push": "mujoco"}
 """Push Glide's velocity table is the paper's MuJoCo test (Sec. V)."""
 
@@ -50,8 +54,9 @@ class EvalArgs:
     robustness)."""
     trials: int | None = None
     """Trials per command / grid cell (default: each protocol's, 64 or 16; on a CPU 1 unless --full)."""
-    time_scale: float = 1.0
-    """Multiply every protocol duration (0.05 turns 20 s into 1 s: smoke tests)."""
+    time_scale: float | None = None
+    """Multiply every protocol duration (0.05 turns 20 s into 1 s: smoke tests); default 1, on a CPU 0.25 unless
+    --full."""
     full: bool = False
     """Run the paper-sized protocols on a CPU too (hours; the default on a GPU)."""
     wheel_model: str = "slices:9"
@@ -81,9 +86,10 @@ class EvalPlan:
     device: str
     wheel_model: str
     trials: int | None
+    time_scale: float
     out_dir: Path
     reduced: bool
-    """True when the CPU default size replaced the protocols' own trial counts."""
+    """True when the CPU default size replaced the protocols' own trial counts or durations."""
 
 
 def resolve_protocols(args: EvalArgs) -> tuple[str, ...]:
@@ -130,12 +136,14 @@ def plan_evaluation(args: EvalArgs) -> EvalPlan:
     device = resolve_device(args.device)
     wheel_model = check_wheel_model(args.wheel_model)
     checkpoint = resolve_checkpoint(args)
-    reduced = device == "cpu" and not args.full and args.trials is None
-    trials = CPU_DEFAULT_TRIALS if reduced else args.trials
+    small = device == "cpu" and not args.full
+    trials = CPU_DEFAULT_TRIALS if small and args.trials is None else args.trials
+    time_scale = args.time_scale if args.time_scale is not None else CPU_DEFAULT_TIME_SCALE if small else 1.0
     engine = args.engine or DEFAULT_ENGINES[args.gait]
     out_dir = Path(args.out_root) / args.gait / (args.run_name or default_run_name(checkpoint))
     return EvalPlan(protocols=names, checkpoint=checkpoint, engine=engine, device=device, wheel_model=wheel_model,
-                    trials=trials, out_dir=out_dir, reduced=reduced)
+                    trials=trials, time_scale=time_scale, out_dir=out_dir,
+                    reduced=small and (args.trials is None or args.time_scale is None))
 
 
 def run_evaluation(args: EvalArgs) -> Path:
@@ -144,8 +152,9 @@ def run_evaluation(args: EvalArgs) -> Path:
 
     plan = plan_evaluation(args)
     if plan.reduced:
-        say(f"CPU run: {CPU_DEFAULT_TRIALS} trial per command / grid cell at full durations (a few minutes); "
-            "--full runs the paper's 64/16 trials (hours on a CPU, minutes on a GPU)")
+        trials = "each protocol's trials" if plan.trials is None else f"{plan.trials} trial(s) per command / cell"
+        say(f"CPU run: a smoke-size check, {trials}, durations x {plan.time_scale:g} (a few minutes); --full runs "
+            "the paper's protocols (64/16 trials, full durations: hours on a CPU, minutes on a GPU)")
     with remove_on_failure(plan.out_dir, keep="metrics.json"):
         return _evaluate(args, plan)
 
@@ -156,7 +165,7 @@ def _evaluate(args: EvalArgs, plan: EvalPlan) -> Path:
 
     out_dir = plan.out_dir
     out_dir.mkdir(parents=True, exist_ok=True)
-    options = ProtocolOptions(trials=plan.trials, time_scale=args.time_scale, seed=args.seed,
+    options = ProtocolOptions(trials=plan.trials, time_scale=plan.time_scale, seed=args.seed,
                               record_worlds=args.record_worlds)
     newton = NewtonEngine(args.gait, checkpoint=plan.checkpoint, wheel_model=plan.wheel_model, device=plan.device,
                           seed=args.seed, record_dir=out_dir / "recordings" if args.record_worlds > 0 else None,
@@ -168,7 +177,7 @@ def _evaluate(args: EvalArgs, plan: EvalPlan) -> Path:
         finished = list(engines["newton"])
         return {"gait": args.gait, "checkpoint": str(plan.checkpoint) if plan.checkpoint else "untrained",
                 "wheel_model": plan.wheel_model, "device": plan.device, "seed": args.seed,
-                "time_scale": args.time_scale, "trials": plan.trials, "protocols": finished,
+                "time_scale": plan.time_scale, "trials": plan.trials, "protocols": finished,
                 "dt": newton.contract["control_dt"], "wall_time_s": timings,
                 "recordings": [str(p.relative_to(out_dir)) for p in newton.recordings if p.is_file()],
                 "interrupted": interrupted}

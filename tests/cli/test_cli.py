@@ -71,13 +71,15 @@ def test_push_evaluation_runs_mujoco_by_default_and_newton_on_request(tmp_path):
     assert not any(tmp_path.iterdir())  # planning writes nothing
 
 
-def test_cpu_evaluation_defaults_to_one_trial_unless_full_or_given(tmp_path):
+def test_cpu_evaluation_defaults_to_a_smoke_size_unless_full_or_given(tmp_path):
     small = plan_evaluation(EvalArgs(gait="pump", device="cpu", out_root=tmp_path))
-    assert small.reduced and small.trials == 1
+    assert small.reduced and (small.trials, small.time_scale) == (1, 0.25)
     full = plan_evaluation(EvalArgs(gait="pump", device="cpu", full=True, out_root=tmp_path))
-    assert not full.reduced and full.trials is None  # None: each protocol's own 64 / 16 trials
-    given = plan_evaluation(EvalArgs(gait="pump", device="cpu", trials=4, out_root=tmp_path))
-    assert not given.reduced and given.trials == 4
+    assert not full.reduced and (full.trials, full.time_scale) == (None, 1.0)  # None: the protocols' 64 / 16
+    given = plan_evaluation(EvalArgs(gait="pump", device="cpu", trials=4, time_scale=0.5, out_root=tmp_path))
+    assert not given.reduced and (given.trials, given.time_scale) == (4, 0.5)
+    half = plan_evaluation(EvalArgs(gait="pump", device="cpu", trials=4, out_root=tmp_path))
+    assert half.reduced and (half.trials, half.time_scale) == (4, 0.25)
 
 
 QUIET_PROBE = """
