@@ -5,6 +5,7 @@
     python -m newton_skate.relay evaluate policies/pump --time-scale 0.05 --trials 2
     python -m newton_skate.relay pack-cache .warp_cache $OUT
     python -m newton_skate.relay unpack-cache .warp_cache_parts .warp_cache
+    python -m newton_skate.relay apply <files_at>   # here: unpack a GPU chunk's relay_<gait>.tar + cache parts
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     u = sub.add_parser("unpack-cache", help="extract packed Warp kernel cache parts")
     u.add_argument("parts_dir", type=Path)
     u.add_argument("cache_dir", type=Path)
+    a = sub.add_parser("apply", help="unpack what benchmarks/gpu_relay.sh returned into this checkout")
+    a.add_argument("files_at", type=Path, help="the folder the GPU command's $OUT files came back to")
+    a.add_argument("--repo", type=Path, default=Path("."), help="checkout root (default: .)")
     args = parser.parse_args(argv)
     try:
         return _run(args)
@@ -100,11 +104,45 @@ def _run(args) -> int:
         total = sum(p.stat().st_size for p in parts)
         print(f"packed {args.cache_dir} into {len(parts)} part(s), {total / 2**20:.1f} MiB: "
               + " ".join(p.name for p in parts))
+    elif args.command == "apply":
+        apply_results(args.files_at, args.repo)
     elif args.command == "unpack-cache":
         from newton_skate.relay.warp_cache import unpack
 
         print(f"extracted {unpack(args.parts_dir, args.cache_dir)} files into {args.cache_dir}")
     return 0
+
+
+def apply_results(files_at: Path, repo: Path) -> None:
+    """Extract ``relay_<gait>.tar`` (policies/<gait>/*, logs/relay/<run>/*) into ``repo`` and move the Warp cache
+    parts into ``repo/.warp_cache_parts/`` (replacing older parts), printing what changed."""
+    import shutil
+    import tarfile
+
+    if not files_at.is_dir():
+        raise FileNotFoundError(f"{files_at} does not exist")
+    tars = sorted(files_at.rglob("relay_*.tar"))
+    parts = sorted(files_at.rglob("warp_cache.tgz.part*"))
+    if not tars and not parts:
+        raise FileNotFoundError(f"{files_at} holds no relay_<gait>.tar and no warp_cache.tgz.partNN")
+    for path in tars:
+        with tarfile.open(path) as tar:
+            names = tar.getnames()
+            bad = [n for n in names if not (n.split("/")[0] == "policies" or n in ("logs", "logs/relay")
+                                            or n.startswith("logs/relay/"))]
+            if bad:
+                raise ValueError(f"{path} holds unexpected paths {bad[:3]} (only policies/ and logs/relay/)")
+            tar.extractall(repo, filter="data")
+        gaits = sorted({n.split("/")[1] for n in names if n.startswith("policies/") and n.count("/") >= 1})
+        print(f"extracted {path.name}: {len(names)} entries into {repo} (policies/{', policies/'.join(gaits)})")
+    if parts:
+        target = repo / ".warp_cache_parts"
+        if target.is_dir():
+            shutil.rmtree(target)
+        target.mkdir(parents=True)
+        for part in parts:
+            shutil.copy(part, target / part.name)
+        print(f"copied {len(parts)} Warp cache part(s) to {target} (name it in the next run's carry)")
 
 
 if __name__ == "__main__":

@@ -96,3 +96,28 @@ def test_gpu_relay_script_rejects_bad_arguments(args, message, tmp_path):
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_relay.sh"), *args], capture_output=True,
                             text=True, env={"PATH": "/usr/bin:/bin", "OUT": str(tmp_path)}, timeout=30)
     assert result.returncode == 2 and message in result.stderr
+
+
+def test_apply_unpacks_gpu_results(tmp_path, capsys):
+    import tarfile
+
+    src = tmp_path / "src"
+    (src / "policies" / "pump").mkdir(parents=True)
+    (src / "policies" / "pump" / "progress.csv").write_text("a\n1\n")
+    files_at = tmp_path / "files_at"
+    files_at.mkdir()
+    with tarfile.open(files_at / "relay_pump.tar", "w") as tar:
+        tar.add(src / "policies", arcname="policies")
+    (files_at / "warp_cache.tgz.part00").write_bytes(b"x")
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    assert relay_main(["apply", str(files_at), "--repo", str(repo)]) == 0
+    assert (repo / "policies" / "pump" / "progress.csv").read_text() == "a\n1\n"
+    assert (repo / ".warp_cache_parts" / "warp_cache.tgz.part00").read_bytes() == b"x"
+    # a tar with anything outside policies/ and logs/relay/ is refused
+    with tarfile.open(files_at / "relay_evil.tar", "w") as tar:
+        tar.add(src / "policies" / "pump" / "progress.csv", arcname="newton_skate/evil.py")
+    capsys.readouterr()
+    assert relay_main(["apply", str(files_at), "--repo", str(repo)]) == 2
+    assert "unexpected paths" in capsys.readouterr().err
+    assert not (repo / "newton_skate").exists()
