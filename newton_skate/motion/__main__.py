@@ -1,4 +1,4 @@
-"""Motion CLI: ``python -m newton_skate.motion synth|import|build|view``."""
+"""Motion CLI: ``python -m newton_skate.motion synth|import|build|stats|view``."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import tyro
 from newton_skate.motion.build import build_dataset
 from newton_skate.motion.gmr import load_motion, write_gmr_pickle, write_motion_npz
 from newton_skate.motion.process import ProcessSettings, format_report, process_clip
+from newton_skate.motion.stats import write_stats
 from newton_skate.motion.synth import SYNTHESIZERS
 from newton_skate.motion.view import load_any_clip, record_clip
 
@@ -35,31 +36,56 @@ def import_(file: tyro.conf.Positional[Path], drop_joints: tuple[str, ...] = (),
 
 @dataclass(kw_only=True)
 class BuildArgs:
-    """Synthesize (or import --source) → process → write the gait's AMP dataset; print the report."""
+    """Synthesize (or import --source) → process → write the gait's AMP dataset (+ its stats report); print it."""
 
     gait: Gait
-    source: Path | None = None
-    """GMR .pkl/.npz to import instead of synthesizing."""
+    source: tuple[Path, ...] = ()
+    """GMR .pkl/.npz file(s) to import instead of synthesizing."""
+    with_synth: bool = False
+    """With --source: mix the imported clips with the synthesized sessions in one dataset."""
     out: Path | None = None
     """Dataset path; default data/motions/{pump,push}_glide.npz."""
     drop_joints: tuple[str, ...] = ()
     """Joints of --source that are not T1 joints, to ignore."""
     fill_missing: tuple[str, ...] = ()
     """T1 joints that --source lacks, held at the default pose."""
+    stats: bool | None = None
+    """Also write the stats report and figure (docs/motion_stats_<gait>.*); default: when writing the default path."""
+    stats_dir: Path | None = None
+    """Folder of the stats report (default docs/)."""
+    rollout_steps: int = 150
+    """Steps of the default-crouch rollout the stats compare against (0: skip that probe)."""
     settings: ProcessSettings = field(default_factory=ProcessSettings)
 
 
 def run_build(args: BuildArgs) -> Path:
-    """Build the dataset of ``args`` and print the report; return the path."""
+    """Build the dataset of ``args``, print the report and write the stats; return the dataset path."""
     from newton_skate.cli import check_input_file, check_output_file
 
-    check_input_file(args.source, flag="--source", suffixes=(".pkl", ".pickle", ".npz"))
+    for source in args.source:
+        check_input_file(source, flag="--source", suffixes=(".pkl", ".pickle", ".npz"))
     check_output_file(args.out, flag="--out", suffixes=(".npz",))
-    path, _, text = build_dataset(args.gait, source=args.source, out=args.out, settings=args.settings,
-                                  drop_joints=args.drop_joints, fill_missing=args.fill_missing)
+    path, _, text = build_dataset(args.gait, source=args.source or None, with_synth=args.with_synth, out=args.out,
+                                  settings=args.settings, drop_joints=args.drop_joints,
+                                  fill_missing=args.fill_missing)
     print(text)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    if args.stats if args.stats is not None else args.out is None:
+        for written in write_stats(args.gait, dataset=path, out_dir=args.stats_dir,
+                                   rollout_steps=args.rollout_steps):
+            print(f"wrote {written}")
     return path
+
+
+def stats(gait: Gait, dataset: Path | None = None, out_dir: Path | None = None, rollout_worlds: int = 16,
+          rollout_steps: int = 150) -> None:
+    """Measure a dataset (speed coverage vs the command, AMP feature stats, separability); write the report."""
+    from newton_skate.cli import check_input_file
+
+    check_input_file(dataset, flag="--dataset", suffixes=(".npz",))
+    for written in write_stats(gait, dataset=dataset, out_dir=out_dir, rollout_worlds=rollout_worlds,
+                               rollout_steps=rollout_steps):
+        print(f"wrote {written}")
 
 
 def view(file: tyro.conf.Positional[Path], rrd: Path = Path("motion.rrd"), seconds: float | None = None,
@@ -74,7 +100,7 @@ def main(argv: list[str] | None = None) -> None:
     from newton_skate.cli import VERBOSE_HELP
 
     result = tyro.extras.subcommand_cli_from_dict(
-        {"synth": synth, "import": import_, "build": BuildArgs, "view": view}, args=argv,
+        {"synth": synth, "import": import_, "build": BuildArgs, "stats": stats, "view": view}, args=argv,
         prog="python -m newton_skate.motion", description=f"Reference motions for AMP. {VERBOSE_HELP}")
     if isinstance(result, BuildArgs):
         run_build(result)

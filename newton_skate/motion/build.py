@@ -35,8 +35,8 @@ PUMP_SESSIONS: tuple[tuple[tuple[tuple[float, float], ...], float], ...] = (
     # standing; the last is close to the task's profile (stand, one speed, stop).
     (((0.0, 2.5), (0.1, 2.0), (0.2, 2.0), (0.3, 2.0), (0.15, 1.5), (0.0, 2.0)), 0.15),
     (((0.0, 2.0), (0.3, 2.0), (0.5, 2.0), (0.7, 2.5), (0.0, 2.5)), 0.2),
-    (((0.0, 2.0), (0.45, 3.0), (0.25, 2.0), (0.05, 1.5), (0.0, 2.0)), 0.25),
-    (((0.0, 2.0), (0.6, 3.0), (0.35, 2.0), (0.0, 2.5)), 0.2),
+    (((0.0, 2.0), (0.4, 3.0), (0.25, 2.0), (0.05, 1.5), (0.0, 2.0)), 0.25),
+    (((0.0, 2.0), (0.65, 3.0), (0.35, 2.0), (0.0, 2.5)), 0.2),
 )
 """Pump Glide sessions of the committed dataset (0-0.7 m/s)."""
 PUSH_SESSIONS: tuple[tuple[tuple[tuple[float, float], ...], float], ...] = (

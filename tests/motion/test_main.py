@@ -14,7 +14,7 @@ def test_synth_import_build_view(tmp_path, capsys):
     assert clip.fps == 60.0 and clip.num_frames > 100
     import_(pkl)
     assert "removed: nothing" in capsys.readouterr().out
-    dataset_path = run_build(BuildArgs(gait="pump", source=pkl, out=tmp_path / "pump_glide.npz"))
+    dataset_path = run_build(BuildArgs(gait="pump", source=(pkl,), out=tmp_path / "pump_glide.npz"))
     dataset = MotionDataset(dataset_path, seed=1)
     assert dataset.num_windows == dataset.num_frames - 4
     assert np.isfinite(dataset.sample_amp_windows(8).numpy()).all()
