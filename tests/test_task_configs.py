@@ -26,7 +26,10 @@ def _doc_headings() -> list[str]:
 def _doc_weights() -> dict[str, dict[str, float]]:
     """The weight table of docs/rewards.md: {key: {"pump": w, "push": w}} ("–" = not used)."""
     table = {}
-    for line in DOCS.read_text(encoding="utf-8").splitlines():
+    text = DOCS.read_text(encoding="utf-8")
+    weights = text[text.index("### Weights") :]
+    weights = weights[: weights.index("\n### ", 1)]
+    for line in weights.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 3 and re.fullmatch(r"[a-z_0-9]+", cells[0]) and cells[0] != "key":
             row = {}
@@ -137,6 +140,7 @@ def test_action_ranges_cover_the_reference_deviation(tmp_path):
     ranges = dict(zip(t1.CONTROLLED_JOINTS, action_ranges_from_dataset(path), strict=True))
     assert ranges["Left_Knee_Pitch"] == pytest.approx(0.35)
     assert ranges["Waist"] == pytest.approx(0.6)
-    assert ranges["Right_Knee_Pitch"] == pytest.approx(0.1)  # unmoved joint: the floor
+    assert ranges["Right_Knee_Pitch"] == pytest.approx(0.35)  # mirror pairs share the larger range
+    assert ranges["Left_Hip_Yaw"] == pytest.approx(0.1)  # unmoved joint: the floor
     with pytest.raises(FileNotFoundError, match="does not exist"):
         action_ranges_from_dataset(tmp_path / "missing.npz")

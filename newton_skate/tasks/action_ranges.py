@@ -5,7 +5,7 @@ range of joint j is the largest deviation of the reference motion from the defau
 
     scale_j = clip(ceil_to_step(max_t |q_ref,j(t) − q_default,j|), floor, ceiling)
 
-so one unit of action (the actor's initial noise std) spans what the gait's demonstration uses of that joint.
+taken as the larger of each left/right pair (the robot is symmetric; a seeded clip need not be), so one unit of action (the actor's initial noise std) spans what the gait's demonstration uses of that joint.
 ``floor`` keeps balance authority on joints the demonstration hardly moves; ``ceiling`` keeps exploration noise
 from throwing the robot over. The gait configs store the result (tasks/{pump,push}_glide.py) so a policy's
 contract does not change silently with a rebuilt dataset; ``tests/test_task_configs.py`` checks that the stored
@@ -49,10 +49,12 @@ def action_ranges_from_dataset(
     if missing:
         raise KeyError(f"{path}: dataset has no joint(s) {missing}")
     default = t1.default_joint_pos()
+    deviation = {n: float(np.abs(joint_pos[:, names.index(n)] - default[n]).max()) for n in t1.CONTROLLED_JOINTS}
     ranges = []
     for name in t1.CONTROLLED_JOINTS:
-        deviation = float(np.abs(joint_pos[:, names.index(name)] - default[name]).max())
-        rounded = math.ceil(round(deviation / step, 6)) * step
+        mirror = name.replace("Left_", "Right_") if name.startswith("Left_") else name.replace("Right_", "Left_")
+        largest = max(deviation[name], deviation.get(mirror, 0.0))
+        rounded = math.ceil(round(largest / step, 6)) * step
         ranges.append(round(min(max(rounded, floor), ceiling), 4))
     return tuple(ranges)
 

@@ -22,13 +22,14 @@ from newton_skate.tasks.common import (
 
 
 PUSH_ACTION_RANGES: tuple[float, ...] = (
-    0.45, 0.1, 0.1, 0.1, 0.45, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
+    0.6, 0.1, 0.1, 0.1, 0.6, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
     0.1,  # waist
-    0.6, 0.5, 0.35, 0.6, 0.35, 0.4,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
-    0.6, 0.5, 0.35, 0.6, 0.35, 0.4,  # right leg
+    0.6, 0.5, 0.35, 0.6, 0.4, 0.4,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
+    0.6, 0.5, 0.35, 0.6, 0.4, 0.4,  # right leg
 )
 """Action range per controlled joint (t1.CONTROLLED_JOINTS order) [rad per unit action]: the largest deviation
-of the push reference motion from the default crouch, rounded up to 0.05, within [0.1, 0.6]
+of the push reference motion from the default crouch (the larger of each left/right pair), rounded up
+to 0.05, within [0.1, 0.6]
 (``python -m newton_skate.tasks.action_ranges --gait push`` recomputes it; tests check it matches the dataset)."""
 
 
