@@ -83,9 +83,9 @@ def push_glide_cfg(*, evaluation: bool = False) -> PushGlideCfg:
     """Build a fresh Push Glide config; ``evaluation`` gives the noise-free, nominal-physics variant."""
     cfg = PushGlideCfg(
         episode_length=20.0,
-        # forward-leaning posture: pitch 0.2-0.5 rad is free (docs/rewards.md#body_pitch_penalty)
+        # forward-leaning posture: pitch 0.1-0.5 rad is free (docs/rewards.md#body_pitch_penalty)
         reward_params=RewardParamsCfg(
-            sigma_lin_vel=0.5, sigma_ang_vel=0.25, pitch_target=0.35, pitch_tolerance=0.15
+            sigma_lin_vel=0.5, sigma_ang_vel=0.25, pitch_target=0.3, pitch_tolerance=0.2
         ),
         actions=ActionCfg(action_scale=PUSH_ACTION_RANGES),
         commands=CommandCfg(mode=CommandMode.PUSH_RESAMPLE, period=12.0, start_hold=0.0, stop_hold=0.0,
