@@ -84,18 +84,19 @@ class BarePhysics:
             self.substeps()
 
 
-def time_steps(step, *, device: str, num_worlds: int, steps: int, warmup: int) -> float:
-    """Run ``warmup`` (at least 1: graph capture) untimed calls of ``step``, then return timed env-steps/s."""
+def time_steps(step, *, device: str, num_worlds: int, steps: int, warmup: int) -> tuple[float, float]:
+    """Run ``warmup`` (at least 1: graph capture) untimed calls of ``step``, then return timed env-steps/s and the
+    process CPU time per step [ms] (NaN, NaN for no steps)."""
     for _ in range(max(warmup, 1)):
         step()
     if steps <= 0:
-        return NAN
+        return NAN, NAN
     synchronize(device)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for _ in range(steps):
         step()
     synchronize(device)
-    return num_worlds * steps / (time.perf_counter() - start)
+    return num_worlds * steps / (time.perf_counter() - start), 1e3 * (time.process_time() - cpu_start) / steps
 
 
 def measure_bare(wheel_model: str, num_worlds: int, settings: BenchmarkSettings, *, tag: str) -> BenchmarkRow:
@@ -126,8 +127,8 @@ def time_bare_into(row: BenchmarkRow, sim, settings: BenchmarkSettings) -> None:
     row.nconmax, row.njmax = float(sim.nconmax), float(sim.njmax)
     physics = BarePhysics(sim)
     row.env_steps = settings.env_steps
-    row.env_steps_per_s = time_steps(physics.step, device=device, num_worlds=num_worlds, steps=settings.env_steps,
-                                     warmup=settings.warmup)
+    row.env_steps_per_s, row.env_step_cpu_ms = time_steps(physics.step, device=device, num_worlds=num_worlds,
+                                                          steps=settings.env_steps, warmup=settings.warmup)
     if settings.stats_steps > 0:  # through the simulator's own step, which gathers contacts and overflow flags
         contacts = wp.to_torch(sim.buffers.contact_count)
         nefc = wp.to_torch(sim.solver.mjw_data.nefc)[:num_worlds]
@@ -188,8 +189,8 @@ def _humanoid_into(row: BenchmarkRow, holder: dict, num_worlds: int, settings: B
             wp.capture_launch(graph[0])
 
     row.env_steps = settings.env_steps
-    row.env_steps_per_s = time_steps(step, device=device, num_worlds=num_worlds, steps=settings.env_steps,
-                                     warmup=settings.warmup)
+    row.env_steps_per_s, row.env_step_cpu_ms = time_steps(step, device=device, num_worlds=num_worlds,
+                                                          steps=settings.env_steps, warmup=settings.warmup)
     if settings.stats_steps > 0:
         nacon = wp.to_torch(data.nacon)
         nefc = wp.to_torch(data.nefc)[:num_worlds]

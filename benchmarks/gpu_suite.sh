@@ -1,15 +1,24 @@
 #!/usr/bin/env bash
 # The GPU evidence in one command on the lent machine (docs/gpu.md), results flat in $OUT (or ./gpu_out):
-#   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ≤ 8 min on one H100, first compile included
+#   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ~8 min on one H100, first compile included
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each
 #   bash benchmarks/gpu_suite.sh --tiny issue15          # the same parts at tiny sizes on the CPU (a typo check)
+#   bash benchmarks/gpu_suite.sh --pack-cache issue15    # also pack the Warp kernel cache into $OUT (free file slots)
 # Every part logs into one file, $OUT/<tag>_suite.log (tag = <gpu name>_<UTC date>), and writes its data as
 # <tag>_throughput.csv/.png (sweep: wheel models × worlds, bare-physics ceiling, humanoid, options), <tag>_soak.json,
-# <tag>_step_profile.json; a failing or timed-out part does not stop the next one.
+# <tag>_step_profile.json; a failing or timed-out part does not stop the next one. Each part has a hard time cap.
+# Warp kernel cache: WARP_CACHE_PATH=.warp_cache; parts in .warp_cache_parts/ (an earlier --pack-cache, carried
+# to the machine) are unpacked first, which saves most of the ~3 min first compile.
 set -uo pipefail
-tiny=0
-if [ "${1:-}" = "--tiny" ]; then tiny=1; shift; fi
+tiny=0; pack_cache=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --tiny) tiny=1; shift ;;
+    --pack-cache) pack_cache=1; shift ;;
+    *) break ;;
+  esac
+done
 out="${OUT:-gpu_out}"; mkdir -p "$out"
 day="$(date -u +%Y%m%d)"
 if [ "$tiny" = 1 ]; then
@@ -21,29 +30,42 @@ else
   tag="$(echo "$gpu" | tr 'A-Z' 'a-z' | sed -E 's/[^a-z0-9]+/-/g; s/^-+|-+$//g')_$day"
   dev=()
 fi
+export PYTHONUNBUFFERED=1
+if [ "$tiny" = 0 ]; then  # the CPU keeps its usual (warm) cache
+  mkdir -p .warp_cache
+  export WARP_CACHE_PATH="$(cd .warp_cache && pwd)"
+fi
+cache_dir="${WARP_CACHE_PATH:-$HOME/.cache/warp}"
 log="$out/${tag}_suite.log"
 stamp() { echo "[$(date -u +%H:%M:%S)] $*" | tee -a "$log"; }
-run() {  # run SECONDS CMD...: a hard cap per part, output appended to the log
+run() {  # run SECONDS CMD...: a hard cap per part (×8 for --tiny: the CPU is slow), output appended to the log
   local cap="$1"; shift
+  [ "$tiny" = 1 ] && cap=$((cap * 8))
   echo "+ $*" >> "$log"
   timeout "$cap" "$@" >> "$log" 2>&1
 }
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || echo "no GPU (tiny run)"; } \
   | tee -a "$log"
+if ls .warp_cache_parts/warp_cache.tgz.part* > /dev/null 2>&1; then
+  run 60 python3 -m newton_skate.relay unpack-cache .warp_cache_parts "$cache_dir" || stamp "cache parts unusable"
+fi
+stamp "kernel cache $cache_dir: $(find "$cache_dir" -type f 2>/dev/null | wc -l) files"
 
-# option sets measured at 4096 worlds, slices:9, after the sweep (each row compared with the default row)
+# option sets measured at 4096 worlds, slices:9, right after its default row (each compared with it), most
+# promising first: one change at a time. Simulator-only sets skip training (their effect is on the env step).
 variants=(
-  "solver_iterations=5 ls_iterations=10"
-  "solver_iterations=3 ls_iterations=5"
-  "tolerance=1e-5"
-  "nconmax=80 njmax=320"
+  "solver_iterations=5 ls_iterations=10 train_iterations=0"
+  "ground_contacts=wheels nconmax=144 njmax=766 train_iterations=0"
+  "njmax=622 train_iterations=0"
+  "disc_learning_epochs=2"
   "num_mini_batches=2 disc_mini_batches=2"
-  "fused_adam=true mixed_precision=true"
-  "cone=elliptic"
-  "warm_start=false"
+  "fused_adam=true"
+  "solver_iterations=3 ls_iterations=5 train_iterations=0"
+  "tolerance=1e-5 train_iterations=0"
 )
 if [ "$tiny" = 1 ]; then
-  variants=("solver_iterations=5 ls_iterations=10" "num_mini_batches=2 disc_learning_epochs=1" "warm_start=false")
+  variants=("solver_iterations=5 ls_iterations=10 train_iterations=0" "ground_contacts=wheels train_iterations=0"
+            "num_mini_batches=2 disc_learning_epochs=1 fused_adam=true")
 fi
 
 [ $# -gt 0 ] || set -- issue15
@@ -58,26 +80,27 @@ while [ $i -lt ${#parts[@]} ]; do
   case "$part" in
     sweep)
       if [ "$tiny" = 1 ]; then
-        sizes=(--worlds 2 4 --figure-worlds 2 --wheel-models slices:1 sphere --other-worlds-wheel-models slices:1
+        sizes=(--worlds 2 4 --figure-worlds 4 --wheel-models slices:1 sphere --other-worlds-wheel-models slices:1
                --env-steps 2 --warmup 1 --stats-steps 1 --train-iterations 1 --train-warmup 0 --num-steps-per-env 2)
       else
-        # 4096 first (figure, cost ratio, options), then the best-rate count, then the small one; the
-        # first configuration carries the ~3 min first compile
+        # priority order (a cut budget drops the tail): 4096 slices:9 with its bare physics and the humanoid (it
+        # carries the ~3 min first compile), the variants (1.0 min), 16384, 1024, then slices:1 / slices:15 at
+        # 4096 (cost ratio); no new configuration after minute 5.2
         sizes=(--worlds 4096 16384 1024 --figure-worlds 4096 --wheel-models slices:9 slices:1 slices:15
                --other-worlds-wheel-models slices:9 --env-steps 100 --warmup 10 --stats-steps 5
-               --train-iterations 3 --train-warmup 1 --max-minutes 3.6 --variants-max-minutes 1.2)
+               --train-iterations 3 --train-warmup 1 --max-minutes 5.2 --variants-max-minutes 1.0)
       fi
-      run 400 python3 -m benchmarks.throughput "${dev[@]}" "${sizes[@]}" --ceiling --variants "${variants[@]}" \
+      run 380 python3 -m benchmarks.throughput "${dev[@]}" "${sizes[@]}" --ceiling --variants "${variants[@]}" \
         --tag "$tag" --out-dir "$out"
       rc=$?
       # redraw figure and tables from whatever rows were written (also after a timeout)
-      run 60 python3 -m benchmarks.throughput --from-csv "$out/${tag}_throughput.csv" --figure-worlds \
-        "$([ "$tiny" = 1 ] && echo 2 || echo 4096)" ;;
+      run 20 python3 -m benchmarks.throughput --from-csv "$out/${tag}_throughput.csv" --figure-worlds \
+        "$([ "$tiny" = 1 ] && echo 4 || echo 4096)" ;;
     graph)
-      run 120 python3 -m pytest -q -p no:cacheprovider tests/env/test_cuda_graph.py; rc=$? ;;
+      run 35 python3 -m pytest -q -p no:cacheprovider tests/env/test_cuda_graph.py; rc=$? ;;
     soak)
-      if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 4096 --steps 20000 --max-minutes 0.8); fi
-      run 120 python3 -m benchmarks.soak "${dev[@]}" "${sizes[@]}" --tag "$tag" --out-dir "$out"; rc=$? ;;
+      if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 4096 --steps 20000 --max-minutes 0.2 --sync-every 100); fi
+      run 55 python3 -m benchmarks.soak "${dev[@]}" "${sizes[@]}" --tag "$tag" --out-dir "$out"; rc=$? ;;
     profile)
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 2 --warmup 1); else sizes=(--worlds 4096 --steps 50 --warmup 10); fi
       run 240 python3 -m benchmarks.step_profile "${dev[@]}" "${sizes[@]}" --tag "$tag" --out-dir "$out"; rc=$? ;;
@@ -105,4 +128,8 @@ while [ $i -lt ${#parts[@]} ]; do
   esac
   stamp "done $part (rc $rc)"
 done
+if [ "$pack_cache" = 1 ]; then
+  stamp "pack kernel cache"
+  run 60 python3 -m newton_skate.relay pack-cache "$cache_dir" "$out" --max-parts 3 || stamp "cache not packed"
+fi
 ls -la "$out" | tee -a "$log"

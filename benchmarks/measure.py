@@ -76,6 +76,8 @@ class BenchmarkSettings:
     """Line-search tolerance (MuJoCo default 0.01)."""
     warm_start: bool | None = None
     """False disables MuJoCo's warm start."""
+    ground_contacts: str | None = None
+    """``wheels``: only the wheels collide with the ground, other bodies' touch is a height test (default ``all``)."""
     nconmax: int | None = None
     """Contacts per world (default: ``contact_capacity`` of the wheel model)."""
     njmax: int | None = None
@@ -90,7 +92,7 @@ class BenchmarkSettings:
     disc_mini_batches: int | None = None
     """Discriminator mini-batches per epoch (None: PPO's); D's batch is ``worlds × steps / disc_mini_batches``."""
     fused_adam: bool = False
-    """Rebuild PPO's and D's Adam optimizers with ``fused=True`` (CUDA only)."""
+    """Rebuild PPO's and D's Adam optimizers with ``fused=True`` (torch's fused kernel, CUDA or CPU)."""
     torch_compile_mode: str | None = None
     """rsl-rl's ``torch_compile_mode`` for actor and critic (e.g. ``reduce-overhead``); None: off."""
     label: str | None = None
@@ -99,7 +101,7 @@ class BenchmarkSettings:
     def sim_overrides(self) -> dict:
         """SimConfig fields set by this run's flags."""
         names = ("solver_iterations", "ls_iterations", "cone", "solver", "tolerance", "ls_tolerance", "warm_start",
-                 "nconmax", "njmax")
+                 "ground_contacts", "nconmax", "njmax")
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
     def options_label(self) -> str:
@@ -173,6 +175,9 @@ class BenchmarkRow:
     """Discriminator update time per collected sample [µs]."""
     overflow_worlds: float = NAN
     """Worlds whose solver buffers overflowed in the stats steps (0 expected)."""
+    env_step_cpu_ms: float = NAN
+    """Process CPU time per timed env step [ms]: on the CPU device the step's compute (independent of other load
+    on the machine), on a GPU the host's launch overhead."""
 
 
 COLUMNS = tuple(f.name for f in dataclasses.fields(BenchmarkRow))
@@ -307,6 +312,7 @@ def _measure_into(row: BenchmarkRow, holder: dict, wheel_model: str, num_worlds:
     actions = _random_actions(env, count=min(8, max(settings.warmup, settings.env_steps, 1)), seed=settings.seed)
     row.env_steps = settings.env_steps
     row.env_steps_per_s = time_env_steps(env, actions, steps=settings.env_steps, warmup=settings.warmup)
+    row.env_step_cpu_ms = getattr(env, "last_timed_cpu_ms", NAN)
     _contact_stats_into(row, env, actions, steps=settings.stats_steps)
     if bare_row is not None:
         from benchmarks.ceiling import time_bare_into
@@ -355,10 +361,11 @@ def time_env_steps(env, actions: torch.Tensor, *, steps: int, warmup: int) -> fl
     if steps <= 0:
         return NAN
     synchronize(env.device)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for i in range(steps):
         env.step(actions[i % len(actions)])
     synchronize(env.device)
+    env.last_timed_cpu_ms = 1e3 * (time.process_time() - cpu_start) / steps  # read by _measure_into
     return env.num_envs * steps / (time.perf_counter() - start)
 
 
@@ -418,16 +425,19 @@ def make_runner(env, motion, settings: BenchmarkSettings):
 
 
 def use_fused_adam(alg) -> None:
-    """Rebuild the PPO and discriminator Adam optimizers with ``fused=True`` (same groups, settings and state)."""
-    if not str(alg.device).startswith("cuda"):
-        raise ValueError("--fused-adam needs a CUDA device (torch's fused Adam has no CPU kernel here)")
+    """Rebuild the PPO and discriminator Adam optimizers with ``fused=True`` (same parameter groups and settings).
+
+    Called before the first update, so there is no optimizer state to carry over."""
     for name in ("optimizer", "discriminator_optimizer"):
         old = getattr(alg, name)
         if not isinstance(old, torch.optim.Adam):
             raise ValueError(f"--fused-adam: alg.{name} is {type(old).__name__}, not Adam")
+        if old.state:
+            raise ValueError(f"--fused-adam: alg.{name} already has state (rebuild it before the first update)")
         groups = [{k: v for k, v in g.items() if k not in ("foreach", "fused")} for g in old.param_groups]
         new = type(old)(groups, fused=True)
-        new.load_state_dict(old.state_dict())
+        if not all(g["fused"] for g in new.param_groups):
+            raise RuntimeError(f"--fused-adam: torch did not make alg.{name} fused")
         setattr(alg, name, new)
 
 

@@ -39,6 +39,7 @@ OPTION_SETS = (
     "warm_start=false",
     "solver=cg",
     "nconmax=80 njmax=320",
+    "ground_contacts=wheels",
 )
 """The simulator option sets of the GPU suite's variants (``benchmarks/gpu_suite.sh``), plus the CG solver."""
 

@@ -45,6 +45,10 @@ class SoakArgs:
     gait: str = "pump"
     device: str | None = None
     seed: int = 0
+    ground_contacts: str = "all"
+    """``SimConfig.ground_contacts`` (``all`` or ``wheels``)."""
+    njmax: int | None = None
+    """Constraint rows per world; None: the simulator's default."""
     max_restart_streak: int = 3
     """Fail when a world terminates on the first step after a reset this many times in a row."""
     sync_every: int = 500
@@ -138,12 +142,17 @@ def run_soak(args: SoakArgs) -> dict:
     with shared_stream(device):
         motion = MotionDataset(default_dataset_path(args.gait), device=device, seed=args.seed)
         env = SkateEnv(GAITS[args.gait](), num_envs=args.worlds, device=device, seed=args.seed, motion=motion,
-                       sim_cfg=SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=device))
+                       sim_cfg=SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=device,
+                                         ground_contacts=args.ground_contacts, njmax=args.njmax))
         actions = _random_actions(env, count=16, seed=args.seed)
         checks = SoakChecks(args.worlds, num_reasons=max(TERMINATION_NAMES) + 1,
                             time_out_code=int(TerminationReason.TIME_OUT), device=env.device)
         flags = wp.to_torch(env.sim.overflow_flags)
         reason = env.buf.reason_t
+        # the most contacts / constraint rows any world needed: what the buffers must hold (nconmax, njmax)
+        contacts = wp.to_torch(env.sim.buffers.contact_count)
+        nefc = wp.to_torch(env.sim.solver.mjw_data.nefc)[: args.worlds]
+        most = torch.zeros(2, dtype=torch.int64, device=env.device)
         env.step(actions[0])  # graph capture / kernel load, untimed and unchecked
         synchronize(device)
         start = time.perf_counter()
@@ -151,6 +160,7 @@ def run_soak(args: SoakArgs) -> dict:
         for step in range(args.steps):
             obs, reward, done, extras = env.step(actions[step % len(actions)])
             checks.update(obs, reward, done, extras, reason, flags)
+            most = torch.maximum(most, torch.stack([contacts.max(), nefc.max()]).to(torch.int64))
             steps_done = step + 1
             if args.max_minutes is not None and steps_done % args.sync_every == 0:
                 synchronize(device)
@@ -165,6 +175,8 @@ def run_soak(args: SoakArgs) -> dict:
         "env_steps_per_s": args.worlds * steps_done / seconds,
         **checks.report(TERMINATION_NAMES, max_restart_streak=args.max_restart_streak),
     }
+    report["contacts_max"], report["constraint_rows_max"] = most.tolist()
+    report["nconmax"], report["njmax"] = env.sim.nconmax, env.sim.njmax
     tag = args.tag or default_tag(device)
     args.out_dir.mkdir(parents=True, exist_ok=True)
     path = args.out_dir / f"{tag}_soak.json"
@@ -183,6 +195,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  resets by reason: {report['resets_by_reason']}")
     print(f"  worlds reset for non-finite physics: {report['worlds_reset_for_nonfinite_physics']}, "
           f"overflow worlds: {report['overflow_worlds']}, longest restart streak: {report['max_restart_streak']}")
+    print(f"  most contacts / constraint rows in one world: {report['contacts_max']} / "
+          f"{report['constraint_rows_max']} (capacity {report['nconmax']} / {report['njmax']} per world)")
     print(f"  non-finite values reaching the learner: {report['nonfinite_values']}")
     print("PASS" if report["passed"] else "FAIL: " + "; ".join(report["failures"]))
     print(f"JSON: {report['path']}")

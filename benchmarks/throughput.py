@@ -80,7 +80,8 @@ class ThroughputArgs(BenchmarkSettings):
     other_worlds_wheel_models: tuple[str, ...] | None = None
     """Wheel models measured at world counts other than ``figure_worlds``; None: all of ``wheel_models``."""
     variants: tuple[str, ...] = ()
-    """Option sets measured after the sweep, at ``figure_worlds`` for ``variant_wheel_model`` only: each one
+    """Option sets measured at ``figure_worlds`` for ``variant_wheel_model`` only, right after its default row (each
+    is compared with it) and before the next world count; the figure's other wheel models then come last. Each one
     string of ``name=value`` flags of this CLI (underscores or dashes), e.g. ``"solver_iterations=5 ls_iterations=10"``
     or ``"fused_adam=true mixed_precision=true"``."""
     variant_wheel_model: str = "slices:9"
@@ -109,7 +110,8 @@ def run_throughput(args: ThroughputArgs) -> tuple[list[BenchmarkRow], Path, Path
 
 
 def sweep(args: ThroughputArgs, *, tag: str, csv_path: Path) -> list[BenchmarkRow]:
-    """Measure every (world count, wheel model) pair, then the variants; append each row to ``csv_path``."""
+    """Measure every (world count, wheel model) pair (the variants after ``figure_worlds``); append each row to
+    ``csv_path`` as it is done."""
     start = time.perf_counter()
     oom_at: dict[str, int] = {}
     variants = [parse_variant(text, args) for text in args.variants]  # bad flags fail before anything runs
@@ -123,7 +125,7 @@ def sweep(args: ThroughputArgs, *, tag: str, csv_path: Path) -> list[BenchmarkRo
         elapsed_min = (time.perf_counter() - start) / 60.0
         label = settings.options_label()
         if budget is not None and elapsed_min > budget:
-            row = _skipped(wheel_model, num_worlds, tag, f"skipped: time budget ({budget} min)", label)
+            row = _skipped(wheel_model, num_worlds, tag, f"skipped: time budget (minute {budget:.1f})", label)
         elif wheel_model in oom_at and num_worlds > oom_at[wheel_model]:
             row = _skipped(wheel_model, num_worlds, tag, f"skipped: oom at {oom_at[wheel_model]} worlds", label)
         else:
@@ -141,18 +143,27 @@ def sweep(args: ThroughputArgs, *, tag: str, csv_path: Path) -> list[BenchmarkRo
             return
         record(row)
 
+    deferred = []  # with variants: the figure's other wheel models come after every world count
     for num_worlds in args.worlds:
         wheel_models = args.wheel_models
         if num_worlds != args.figure_worlds and args.other_worlds_wheel_models is not None:
             wheel_models = tuple(m for m in args.wheel_models if m in args.other_worlds_wheel_models)
+        if num_worlds == args.figure_worlds and variants and args.variant_wheel_model in wheel_models:
+            deferred = [(m, num_worlds) for m in wheel_models if m != args.variant_wheel_model]
+            wheel_models = (args.variant_wheel_model,)
         for wheel_model in wheel_models:
             measure(wheel_model, num_worlds, args, budget=args.max_minutes)
         if args.ceiling and not _over_budget(args, start):
             for row in ceiling_rows(args, num_worlds, (), tag=tag, humanoid=True):
                 record(row)
-    start = time.perf_counter()  # the variants have their own budget
-    for settings in variants:
-        measure(args.variant_wheel_model, args.figure_worlds, settings, budget=args.variants_max_minutes)
+        if num_worlds == args.figure_worlds and variants:
+            # the variants have their own budget, counted from their start
+            offset = (time.perf_counter() - start) / 60.0
+            deadline = None if args.variants_max_minutes is None else offset + args.variants_max_minutes
+            for settings in variants:
+                measure(args.variant_wheel_model, num_worlds, settings, budget=deadline)
+    for wheel_model, num_worlds in deferred:
+        measure(wheel_model, num_worlds, args, budget=args.max_minutes)
     return rows
 
 
