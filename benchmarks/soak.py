@@ -90,8 +90,9 @@ class SoakChecks:
         self.invalid_done += ((done != 0) & (done != 1)).sum()
         self.overflowed |= overflow_flags != 0
         is_done = done != 0
-        codes = reason.to(torch.int64)[is_done].clamp(0, self.num_reasons - 1)
-        self.resets_by_reason += torch.bincount(codes, minlength=self.num_reasons)[: self.num_reasons]
+        # one-hot sum instead of bincount or mask indexing: no host sync per step
+        codes = reason.to(torch.int64).clamp(0, self.num_reasons - 1)
+        self.resets_by_reason += (torch.nn.functional.one_hot(codes, self.num_reasons) * is_done[:, None]).sum(dim=0)
         self.steps_since_reset += 1
         # a world that ends its episode on the very step after a reset (time-outs excepted) restarts badly
         immediate = is_done & (self.steps_since_reset <= 1) & (reason != self.time_out_code)
