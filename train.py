@@ -22,6 +22,7 @@ def main(argv: list[str]) -> None:
     args = tyro.cli(training.TrainArgs, args=argv, prog="python train.py", config=(tyro.conf.AvoidSubcommands,),
                     description=f"Train one gait with AMP-PPO. {VERBOSE_HELP}")
     check_train_args(args)
+    training.discriminator_overrides(args)  # --disc-* flags: one-line errors before anything is built
     device, _, _ = training.resolve_device(args)
     if device == "cpu" and int(os.environ.get("RANK", "0")) == 0 and (args.num_envs is None
                                                                        or args.max_iterations is None):

@@ -49,6 +49,7 @@ ITERATION_STATISTICS = {
     "AMP/D_ref": "mean raw D on reference windows, over the iteration's D mini-batches",
     "AMP/D_policy": "mean raw D on replayed policy windows, over the same mini-batches",
     "AMP/D_gap": "D_ref - D_policy",
+    "AMP/D_output_weight_norm": "||W_out|| of D's output layer after the iteration's D updates",
     "AMP/nonfinite_windows": "scored AMP windows dropped this iteration for a non-finite value",
     "Reward/task_per_step": "mean r_task per env step, as the env returns it (what training mixes in)",
     "Reward/task_unclipped_per_step": "mean task reward before the env's clip at zero (only if the env exposes it)",
@@ -98,18 +99,10 @@ class AMPPPO(PPO):
                 f" provides {list(storage.observations.keys())}."
             )
         amp_dim = storage.observations[group].shape[-1]
-        self.discriminator = Discriminator(
-            amp_dim,
-            self.amp_cfg.discriminator.hidden_dims,
-            self.amp_cfg.discriminator.activation,
-            eta=self.amp_cfg.eta,
-            lambda_gp=self.amp_cfg.lambda_gp,
-            c_amp=self.amp_cfg.c_amp,
-        ).to(self.device)
-        # Separate optimizer: PPO's adaptive schedule overwrites the lr of every group in self.optimizer
-        self.discriminator_optimizer = resolve_optimizer(self.amp_cfg.optimizer)(
-            self.discriminator.parameters(), lr=self.amp_cfg.learning_rate
-        )
+        self.discriminator: Discriminator
+        self.discriminator_optimizer: torch.optim.Optimizer
+        self.discriminator_update_count: int
+        self.build_discriminator(amp_dim)
         self.amp_replay_buffer = AMPReplayBuffer(self.amp_cfg.replay_buffer_size, amp_dim, device=self.device)
         self.motion_reference: AMPReference | None = None
         self.iteration_statistics: dict[str, float] = {}
@@ -122,6 +115,29 @@ class AMPPPO(PPO):
         self._has_unclipped_task_reward = False
         self._step_log: dict | None = None
         """The last step's ``extras`` log dict, held by rsl-rl's logger until it logs the iteration."""
+
+    def build_discriminator(self, amp_dim: int) -> None:
+        """(Re)build D, its optimizer and the update counter from :attr:`amp_cfg` (a fresh, untrained D)."""
+        self.discriminator = Discriminator(
+            amp_dim,
+            self.amp_cfg.discriminator.hidden_dims,
+            self.amp_cfg.discriminator.activation,
+            eta=self.amp_cfg.eta,
+            lambda_gp=self.amp_cfg.lambda_gp,
+            c_amp=self.amp_cfg.c_amp,
+            logit_reg_weight=self.amp_cfg.logit_reg_weight,
+        ).to(self.device)
+        # Separate optimizer: PPO's adaptive schedule overwrites the lr of every group in self.optimizer.
+        # Two groups, trunk then output layer, each with its own weight decay.
+        trunk, head = self.discriminator.parameter_groups()
+        self.discriminator_optimizer = resolve_optimizer(self.amp_cfg.optimizer)(
+            [{"params": trunk, "weight_decay": self.amp_cfg.weight_decay},
+             {"params": head, "weight_decay": self.amp_cfg.output_weight_decay}],
+            lr=self.amp_cfg.learning_rate,
+        )
+        self.discriminator_optimizer.register_load_state_dict_pre_hook(self._configured_discriminator_optimizer_state)
+        self.discriminator_update_count = 0
+        """D optimizer steps taken since D was built (not saved; ``num_updates_per_iteration`` per ``update()``)."""
 
     def set_motion_reference(self, reference: AMPReference) -> None:
         """Attach the reference motion source used for D's "real" batches and the normalizer.
@@ -196,14 +212,7 @@ class AMPPPO(PPO):
                 f"Every AMP window since training started was non-finite ({int(sums[3])} dropped in this rollout):"
                 " the env diverges from its first steps; check the simulation before training."
             )
-        # Normalizer: this rollout's kept policy windows and as many reference windows, raw
-        policy_windows = self.amp_replay_buffer.latest(num_kept)
-        reference_windows = (
-            self._sample_reference(policy_windows.shape[0]) if num_kept > 0 else torch.zeros_like(policy_windows)
-        )
-        self.discriminator.update_normalization(policy_windows)
-        self.discriminator.update_normalization(reference_windows)
-        disc_terms = self._update_discriminator().tolist()
+        disc_terms = self.update_discriminator(num_kept).tolist()
         loss_dict = super().update()
         self.iteration_statistics = self._iteration_statistics(sums.tolist(), disc_terms)
         loss_dict["discriminator"], loss_dict["discriminator_grad_penalty"] = disc_terms[0], disc_terms[3]
@@ -216,9 +225,9 @@ class AMPPPO(PPO):
         return loss_dict
 
     def _iteration_statistics(self, sums: list[float], disc_terms: list[float]) -> dict[str, float]:
-        """Turn the rollout sums and D's means (L_D, D_ref, D_pi, GP) into :data:`ITERATION_STATISTICS`."""
+        """Turn the rollout sums and D's terms (L_D, D_ref, D_pi, GP, ||W_out||) into :data:`ITERATION_STATISTICS`."""
         amp_sum, task_sum, unclipped_sum, dropped, _ = sums
-        _, d_ref, d_pi, _ = disc_terms
+        _, d_ref, d_pi, _, output_weight_norm = disc_terms
         style = amp_sum / self._reward_count
         task = task_sum / self._reward_count
         task_weighted = self.amp_cfg.task_reward_weight * task
@@ -229,6 +238,7 @@ class AMPPPO(PPO):
             "AMP/D_ref": d_ref,
             "AMP/D_policy": d_pi,
             "AMP/D_gap": d_ref - d_pi,
+            "AMP/D_output_weight_norm": output_weight_norm,
             "AMP/nonfinite_windows": dropped,
             "Reward/task_per_step": task,
             "Reward/task_unclipped_per_step": unclipped_sum / self._reward_count,
@@ -242,13 +252,32 @@ class AMPPPO(PPO):
             del stats["Reward/task_unclipped_per_step"]
         return stats
 
+    def update_discriminator(self, num_new_windows: int) -> torch.Tensor:
+        """Update the AMP normalizer from the newest ``num_new_windows`` replayed windows (this rollout's) and as many
+        reference windows, then train D; return (L_D, D_ref, D_pi, GP, ||W_out||) ``[5]`` (see
+        :meth:`_update_discriminator`). ``update()`` calls it before PPO's update; benchmarks call it alone."""
+        if self.motion_reference is None:
+            raise RuntimeError("AMPPPO has no motion reference: call set_motion_reference(dataset) first.")
+        # Normalizer: this rollout's kept policy windows and as many reference windows, raw
+        policy_windows = self.amp_replay_buffer.latest(num_new_windows)
+        reference_windows = (
+            self._sample_reference(policy_windows.shape[0]) if num_new_windows > 0 else torch.zeros_like(policy_windows)
+        )
+        self.discriminator.update_normalization(policy_windows)
+        self.discriminator.update_normalization(reference_windows)
+        return self._update_discriminator()
+
     def _update_discriminator(self) -> torch.Tensor:
-        """Train D on replay (policy) vs. reference batches; return the means of (L_D, D_ref, D_pi, GP) ``[4]``."""
-        num_epochs = self.amp_cfg.num_learning_epochs or self.num_learning_epochs
-        num_mini_batches = self.amp_cfg.num_mini_batches or self.num_mini_batches
-        batch_size = self.storage.num_envs * self.storage.num_transitions_per_env // num_mini_batches
+        """Train D on replay (policy) vs. reference batches; return the means of (L_D, D_ref, D_pi, GP) and the
+        output layer's weight norm after the updates ``[5]``.
+
+        ``num_updates_per_iteration`` optimizer steps, each on ``batch_size`` replayed policy windows and as many
+        reference windows (independent of PPO's epochs and mini-batches and of the number of envs).
+        """
+        num_updates = self.amp_cfg.num_updates_per_iteration
+        batch_size = self.amp_cfg.batch_size
         totals = torch.zeros(4, device=self.device)
-        for _ in range(num_epochs * num_mini_batches):
+        for _ in range(num_updates):
             z_pi = self.amp_replay_buffer.sample(batch_size)
             z_ref = self._sample_reference(batch_size)
             with torch.amp.autocast(
@@ -264,7 +293,28 @@ class AMPPPO(PPO):
                 )
             self.discriminator_optimizer.step()
             totals += torch.stack([terms.loss.detach(), terms.d_ref, terms.d_pi, terms.grad_penalty])
-        return totals / (num_epochs * num_mini_batches)
+        self.discriminator_update_count += num_updates
+        output_weight_norm = self.discriminator.output_layer.weight.detach().float().norm().reshape(1)
+        return torch.cat([totals / num_updates, output_weight_norm])
+
+    @staticmethod
+    def _configured_discriminator_optimizer_state(optimizer: torch.optim.Optimizer, state_dict: dict) -> dict:
+        """Load hook of D's optimizer: keep the saved moments, but today's hyperparameters and groups.
+
+        torch's ``load_state_dict`` restores the saved groups' hyperparameters, which would silently undo a changed
+        D learning rate, weight decay or optimizer kind on a resume; D's learning rate has no schedule, so the
+        config loses nothing by winning. A saved single-group state (checkpoints before the trunk/output split) maps
+        onto today's two groups: the parameter indices are ``parameters()`` order in both.
+        """
+        saved_ids = [index for group in state_dict["param_groups"] for index in group["params"]]
+        sizes = [len(group["params"]) for group in optimizer.param_groups]
+        if len(saved_ids) != sum(sizes):
+            return state_dict  # another network: torch's own check names the mismatch
+        groups, start = [], 0
+        for group, size in zip(optimizer.param_groups, sizes, strict=True):
+            groups.append({**{k: v for k, v in group.items() if k != "params"}, "params": saved_ids[start:start + size]})
+            start += size
+        return {**state_dict, "param_groups": groups}
 
     def _sample_reference(self, n: int) -> torch.Tensor:
         """Draw ``n`` reference windows on this device as normal (autograd-capable) tensors."""

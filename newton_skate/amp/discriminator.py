@@ -17,10 +17,19 @@ transform is affine, interpolating normalized windows equals normalizing the int
 penalty is taken with respect to D's (normalized) input, as in the usual AMP implementations. The normalizer is
 updated from sums (not batch means), so a batch that is empty on one process of a multi-GPU run adds nothing instead
 of a NaN.
+
+Saturation controls (not in the paper; defaults and measurements in docs/decisions.md, "Discriminator saturation"):
+the paper's L_D is kept term for term, and :meth:`Discriminator.compute_loss` adds only the logit regularization
+``w_logit ||W_out||^2`` on the output layer's weights (as MimicKit and the original AMP code do), which keeps the
+raw scores from growing without bound once D separates the two distributions. Weight decay and the number and size
+of D's updates are the optimizer's business (``AMPPPO``); :meth:`Discriminator.parameter_groups` splits the
+parameters into trunk and output layer for per-group weight decay.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -41,6 +50,9 @@ class DiscriminatorLoss:
     """Mean raw D output on policy windows (detached)."""
     grad_penalty: torch.Tensor
     """Mean (||grad_zhat D(zhat)||_2 - 1)^2, before the lambda_gp weight (detached)."""
+    logit_weight_norm_sq: torch.Tensor | None = None
+    """||W_out||^2 of D's output layer, before the logit-regularization weight (detached); None when the loss was
+    computed without the regularization (:func:`discriminator_loss` alone)."""
 
 
 def discriminator_loss(
@@ -106,6 +118,7 @@ class Discriminator(nn.Module):
         eta: float,
         lambda_gp: float,
         c_amp: float,
+        logit_reg_weight: float = 0.0,
     ) -> None:
         """Build the normalizer and the MLP.
 
@@ -116,14 +129,27 @@ class Discriminator(nn.Module):
             eta: Scale inside the tanh of loss and reward.
             lambda_gp: Gradient-penalty weight.
             c_amp: Scale of the style reward.
+            logit_reg_weight: Weight w_logit of the output-layer penalty w_logit ||W_out||^2 added to L_D (>= 0).
         """
+        if not (logit_reg_weight >= 0 and math.isfinite(logit_reg_weight)):
+            raise ValueError(f"logit_reg_weight must be finite and >= 0, got {logit_reg_weight}")
         super().__init__()
         self.input_dim = input_dim
         self.eta = eta
         self.lambda_gp = lambda_gp
         self.c_amp = c_amp
+        self.logit_reg_weight = float(logit_reg_weight)
         self.normalizer = EmpiricalNormalization(input_dim)
         self.mlp = MLP(input_dim, 1, hidden_dims, activation)
+        linears = [module for module in self.mlp if isinstance(module, nn.Linear)]
+        self.output_layer: nn.Linear = linears[-1]
+        """The last linear layer of the MLP (one raw score), whose weights the logit regularization penalizes."""
+
+    def parameter_groups(self) -> tuple[list[nn.Parameter], list[nn.Parameter]]:
+        """Return (trunk parameters, output-layer parameters), each in ``parameters()`` order, weights and biases."""
+        head = {id(p) for p in self.output_layer.parameters()}
+        params = list(self.parameters())
+        return [p for p in params if id(p) not in head], [p for p in params if id(p) in head]
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         """Score raw AMP windows ``[batch, input_dim]``; returns raw D outputs ``[batch]``."""
@@ -132,8 +158,9 @@ class Discriminator(nn.Module):
     def compute_loss(
         self, z_ref: torch.Tensor, z_pi: torch.Tensor, *, eps: torch.Tensor | None = None
     ) -> DiscriminatorLoss:
-        """Compute L_D on raw reference and policy windows ``[batch, input_dim]`` (normalized here, once)."""
-        return discriminator_loss(
+        """Compute L_D on raw reference and policy windows ``[batch, input_dim]`` (normalized here, once), plus the
+        logit regularization: ``loss = L_D + w_logit ||W_out||^2``."""
+        terms = discriminator_loss(
             lambda z: self.mlp(z).float(),  # under autocast the matmuls run in bf16, the loss stays float32
             self.normalizer(z_ref),
             self.normalizer(z_pi),
@@ -141,6 +168,10 @@ class Discriminator(nn.Module):
             lambda_gp=self.lambda_gp,
             eps=eps,
         )
+        # ||W_out||^2 (weights only: the bias shifts both scores alike and cancels in the adversarial term)
+        logit_norm_sq = self.output_layer.weight.float().square().sum()
+        loss = terms.loss + self.logit_reg_weight * logit_norm_sq if self.logit_reg_weight > 0 else terms.loss
+        return dataclasses.replace(terms, loss=loss, logit_weight_norm_sq=logit_norm_sq.detach())
 
     @torch.no_grad()
     def reward(self, z: torch.Tensor) -> torch.Tensor:

@@ -14,7 +14,8 @@ the replay size; those are rsl-rl's defaults and the usual AMP choices, marked b
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+import math
+from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -53,16 +54,40 @@ class AMPCfg:
     """Env observation group holding the flattened AMP window of the current step."""
     discriminator: DiscriminatorCfg = field(default_factory=DiscriminatorCfg)
     """Network of D."""
+    # Discriminator training. The paper gives L_D and its constants, nothing about how often or how hard D is
+    # trained; with rsl-rl's PPO sizes (5 epochs x 4 mini-batches) D took 20 Adam steps per iteration and separated
+    # policy from reference within a few dozen iterations (issue 14: D(ref) - D(pi) ~ 19, r_amp 2.04 -> 0.08).
+    # The fields below are the saturation controls (docs/decisions.md, "Discriminator saturation": measurements).
     learning_rate: float = 1.0e-4
-    """Fixed learning rate of D's own optimizer (not in the paper; common AMP value)."""
-    optimizer: str = "adam"
-    """Optimizer name understood by ``rsl_rl.utils.resolve_optimizer``."""
+    """Fixed learning rate of D's own optimizer (not in the paper; common AMP value; MimicKit 2.5e-4)."""
+    optimizer: str = "adamw"
+    """Optimizer name understood by ``rsl_rl.utils.resolve_optimizer``; ``adamw`` decays weights decoupled from the
+    gradient, ``adam`` turns the weight decays below into an L2 term in the gradient."""
+    num_updates_per_iteration: int = 20
+    """D mini-batches (optimizer steps) per learning iteration (before: PPO's epochs x mini-batches = 20)."""
+    batch_size: int = 4096
+    """Policy windows per D mini-batch, drawn from the replay buffer, plus as many reference windows."""
+    logit_reg_weight: float = 0.0
+    """w_logit: w_logit ||W_out||^2 (output layer's weights) added to L_D (MimicKit: 0.01)."""
+    weight_decay: float = 0.0
+    """Weight decay of D's hidden layers (weights and biases; HUSKY 1e-3, MimicKit 1e-4)."""
+    output_weight_decay: float = 0.0
+    """Weight decay of D's output layer (weights and bias; HUSKY 1e-1)."""
     replay_buffer_size: int = 1_000_000
     """Policy windows kept for D's "fake" batches (not in the paper; common AMP value)."""
-    num_learning_epochs: int | None = None
-    """D epochs per iteration; None: the same as PPO."""
-    num_mini_batches: int | None = None
-    """D mini-batches per epoch; None: the same as PPO. Batch size = rollout size // this."""
+
+    def __post_init__(self) -> None:
+        """Refuse settings that would make D's training ill-defined, naming the field."""
+        for name in ("num_updates_per_iteration", "batch_size", "replay_buffer_size"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"AMPCfg.{name} must be an integer >= 1, got {value!r}")
+        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ValueError(f"AMPCfg.learning_rate must be finite and > 0, got {self.learning_rate}")
+        for name in ("logit_reg_weight", "weight_decay", "output_weight_decay"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"AMPCfg.{name} must be finite and >= 0, got {value}")
 
     @classmethod
     def from_task(cls, amp: AmpCfg, **learner_fields: Any) -> AMPCfg:
@@ -84,6 +109,10 @@ class AMPCfg:
         if "hidden_dims" in disc:
             disc["hidden_dims"] = tuple(disc["hidden_dims"])  # the dict form stores lists (YAML-friendly)
         values["discriminator"] = DiscriminatorCfg(**disc)
+        unknown = sorted(set(values) - {f.name for f in fields(cls)})
+        if unknown:
+            raise ValueError(f"unknown AMPCfg fields {unknown} (an older config? D's updates are now"
+                             " num_updates_per_iteration x batch_size)")
         return cls(**values)
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import json
+import math
 import os
 import time
 from dataclasses import dataclass
@@ -83,6 +84,52 @@ class TrainArgs:
     """bf16 autocast in the PPO and discriminator updates (see ``PPOCfg.use_mixed_precision``)."""
     tf32: bool = True
     """Allow TF32 matmuls on GPU (policy, critic and discriminator updates); off for bit-exact GPU reruns."""
+    # Discriminator saturation controls (AMPCfg fields; None: the learner config's default; docs/amp.md)
+    disc_updates: int | None = None
+    """D mini-batches (optimizer steps) per iteration (AMPCfg.num_updates_per_iteration)."""
+    disc_batch_size: int | None = None
+    """Policy windows (and as many reference windows) per D mini-batch (AMPCfg.batch_size)."""
+    disc_lr: float | None = None
+    """D learning rate (AMPCfg.learning_rate)."""
+    disc_logit_reg: float | None = None
+    """Weight of ||W_out||^2 of D's output layer added to L_D (AMPCfg.logit_reg_weight)."""
+    disc_weight_decay: float | None = None
+    """Weight decay of D's hidden layers (AMPCfg.weight_decay)."""
+    disc_output_weight_decay: float | None = None
+    """Weight decay of D's output layer (AMPCfg.output_weight_decay)."""
+
+
+DISCRIMINATOR_FLAGS = {
+    "disc_updates": "num_updates_per_iteration",
+    "disc_batch_size": "batch_size",
+    "disc_lr": "learning_rate",
+    "disc_logit_reg": "logit_reg_weight",
+    "disc_weight_decay": "weight_decay",
+    "disc_output_weight_decay": "output_weight_decay",
+}
+"""``TrainArgs`` field -> the ``AMPCfg`` field it overrides."""
+
+
+def discriminator_overrides(args: TrainArgs) -> dict:
+    """Return the ``AMPCfg`` fields set by the ``--disc-*`` flags; raise ``CliError`` naming a bad flag."""
+    from newton_skate.cli import CliError
+
+    overrides = {}
+    for arg_name, cfg_name in DISCRIMINATOR_FLAGS.items():
+        value = getattr(args, arg_name)
+        if value is None:
+            continue
+        flag = "--" + arg_name.replace("_", "-")
+        if cfg_name in ("num_updates_per_iteration", "batch_size"):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise CliError(f"{flag} must be a positive integer, got {value}")
+        elif cfg_name == "learning_rate":
+            if not (math.isfinite(value) and value > 0):
+                raise CliError(f"{flag} must be finite and > 0, got {value}")
+        elif not (math.isfinite(value) and value >= 0):
+            raise CliError(f"{flag} must be finite and >= 0, got {value}")
+        overrides[cfg_name] = value
+    return overrides
 
 
 def resolve_device(args: TrainArgs) -> tuple[str, int, int]:
@@ -116,6 +163,7 @@ def build_run(args: TrainArgs):
     WheelModel.parse(args.wheel_model)  # raises naming the model
     if args.max_minutes is not None and not args.max_minutes > 0:
         raise ValueError(f"max_minutes must be > 0, got {args.max_minutes}")
+    disc_overrides = discriminator_overrides(args)
     device, rank, world_size = resolve_device(args)
     on_gpu = device.startswith("cuda")
     num_envs = args.num_envs if args.num_envs is not None else GPU_DEFAULT_ENVS if on_gpu else CPU_DEFAULT_ENVS
@@ -132,6 +180,7 @@ def build_run(args: TrainArgs):
         learner.max_iterations = args.max_iterations
     elif not on_gpu:
         learner.max_iterations = CPU_DEFAULT_ITERATIONS
+    learner.amp = dataclasses.replace(learner.amp, **disc_overrides)
     learner.ppo.use_mixed_precision = args.mixed_precision
     learner.torch_compile_mode = args.torch_compile_mode
     if args.num_steps_per_env is not None:

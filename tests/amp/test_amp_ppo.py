@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import glob
 import math
 import os
@@ -357,3 +358,89 @@ def test_two_ranks_stay_identical(tmp_path):
     assert not torch.equal(rank0["rollout"], rank1["rollout"])
     # ... yet actor, critic, D, the AMP normalizer and all optimizer states agree bit for bit
     assert_states_equal(rank1["state"], rank0["state"])
+
+
+# ---------------------------------------------------------------------------- discriminator saturation controls
+
+
+def saturation_runner(env, **amp_fields) -> OnPolicyRunner:
+    """The tiny runner of :func:`tiny_train_cfg` (PPO: 2 epochs x 2 mini-batches) with ``AMPCfg`` overrides."""
+    cfg = pump_glide_runner_cfg()
+    cfg.num_steps_per_env = 8
+    cfg.actor_hidden_dims = cfg.critic_hidden_dims = (32, 32)
+    cfg.ppo.num_learning_epochs = cfg.ppo.num_mini_batches = 2
+    cfg.amp.discriminator.hidden_dims = (32, 16)
+    cfg.amp.replay_buffer_size = 1024
+    cfg.amp = dataclasses.replace(cfg.amp, **amp_fields)
+    torch.manual_seed(0)
+    return OnPolicyRunner(env, build_train_cfg(cfg), log_dir=None, device="cpu")
+
+
+def test_update_takes_the_configured_number_of_discriminator_steps_of_the_configured_batch(point_mass_env,
+                                                                                          circle_motion):
+    env = point_mass_env(8)
+    alg = saturation_runner(env, num_updates_per_iteration=3, batch_size=7).alg
+    alg.set_motion_reference(circle_motion)
+    steps, batches = [], []
+    alg.discriminator_optimizer.register_step_post_hook(lambda *_: steps.append(1))
+    alg.discriminator.mlp.register_forward_pre_hook(lambda _, inputs: batches.append(inputs[0].shape[0]))
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(8):
+            obs, rewards, dones, extras = env.step(alg.act(obs))
+            alg.process_env_step(obs, rewards, dones, extras)
+        alg.compute_returns(obs)
+    batches.clear()  # forward passes of the rollout's scoring
+    alg.update()
+    # 3 D steps (not PPO's 2 x 2 = 4), each one pass over 7 reference + 7 policy windows and one over 7 interpolates
+    assert len(steps) == 3 and alg.discriminator_update_count == 3
+    assert batches == [14, 7] * 3
+    alg.update_discriminator(16)
+    assert len(steps) == 6 and alg.discriminator_update_count == 6
+
+
+@pytest.mark.parametrize("optimizer", ["adamw", "adam"])
+def test_weight_decay_shrinks_weights_that_get_no_gradient(point_mass_env, optimizer):
+    alg = saturation_runner(point_mass_env(4), optimizer=optimizer, learning_rate=0.01, weight_decay=0.1,
+                            output_weight_decay=0.5).alg
+    trunk, head = alg.discriminator.parameter_groups()
+    before = [p.detach().clone() for p in (*trunk, *head)]
+    for p in alg.discriminator.parameters():
+        p.grad = torch.zeros_like(p)
+    alg.discriminator_optimizer.step()
+    after = [p.detach() for p in (*trunk, *head)]
+    decays = [0.1] * len(trunk) + [0.5] * len(head)
+    for b, a, decay in zip(before, after, decays, strict=True):
+        if optimizer == "adamw":  # decoupled: p <- p (1 - lr wd) exactly
+            torch.testing.assert_close(a, b * (1.0 - 0.01 * decay), rtol=1e-6, atol=1e-8)
+        else:  # L2 in the gradient (wd p), normalized by Adam: the first step moves every weight by lr toward 0
+            moved = b.abs() > 1e-4  # (Adam's eps matters only for tiny weights)
+            torch.testing.assert_close((b - a)[moved], 0.01 * b.sign()[moved], rtol=1e-3, atol=1e-6)
+    # without weight decay nothing moves
+    plain = saturation_runner(point_mass_env(4), learning_rate=0.01).alg
+    before = [p.detach().clone() for p in plain.discriminator.parameters()]
+    for p in plain.discriminator.parameters():
+        p.grad = torch.zeros_like(p)
+    plain.discriminator_optimizer.step()
+    assert all(torch.equal(b, a) for b, a in zip(before, plain.discriminator.parameters(), strict=True))
+
+
+def test_loading_a_discriminator_optimizer_state_keeps_the_configured_settings(point_mass_env, circle_motion):
+    env = point_mass_env(8)
+    old = saturation_runner(env, optimizer="adam", learning_rate=1e-4).alg
+    old.set_motion_reference(circle_motion)
+    old.amp_replay_buffer.insert(torch.randn(32, AMP_DIM))
+    old.update_discriminator(32)  # Adam moments to carry over
+    saved = old.discriminator_optimizer.state_dict()
+    one_group = {"state": saved["state"], "param_groups": [
+        {**saved["param_groups"][0], "params": [i for g in saved["param_groups"] for i in g["params"]]}]}
+    for state in (saved, one_group):  # today's two groups, and the single group of checkpoints before the split
+        new = saturation_runner(env, learning_rate=3e-5, weight_decay=1e-3, output_weight_decay=1e-1).alg
+        new.discriminator.load_state_dict(old.discriminator.state_dict())
+        new.discriminator_optimizer.load_state_dict(state)
+        groups = new.discriminator_optimizer.param_groups
+        assert [(g["lr"], g["weight_decay"]) for g in groups] == [(3e-5, 1e-3), (3e-5, 1e-1)]
+        assert all(g["decoupled_weight_decay"] for g in groups if "decoupled_weight_decay" in g)  # still AdamW
+        for p_old, p_new in zip(old.discriminator.parameters(), new.discriminator.parameters(), strict=True):
+            moments_old = old.discriminator_optimizer.state[p_old]["exp_avg"]
+            torch.testing.assert_close(new.discriminator_optimizer.state[p_new]["exp_avg"], moments_old)

@@ -173,3 +173,39 @@ def test_normalizer_update_matches_rsl_rl_and_ignores_empty_batches():
     disc.eval()
     disc.update_normalization(torch.randn(8, 4))
     assert disc.normalizer.count.item() == 96
+
+
+def test_logit_regularization_adds_exactly_its_weight_times_the_output_weights_squared_norm():
+    torch.manual_seed(0)
+    plain = Discriminator(6, (8, 4), **PAPER)
+    regularized = Discriminator(6, (8, 4), **PAPER, logit_reg_weight=0.3)
+    regularized.load_state_dict(plain.state_dict())
+    z_ref, z_pi, eps = torch.randn(5, 6), torch.randn(5, 6) + 1.0, torch.rand(5, 1)
+    base, terms = plain.compute_loss(z_ref, z_pi, eps=eps), regularized.compute_loss(z_ref, z_pi, eps=eps)
+    w_out = regularized.mlp[-1].weight  # the output layer: 4 -> 1
+    assert regularized.output_layer is regularized.mlp[-1] and w_out.shape == (1, 4)
+    expected = 0.3 * w_out.detach().square().sum()
+    torch.testing.assert_close(terms.loss - base.loss, expected, rtol=1e-6, atol=1e-7)
+    torch.testing.assert_close(terms.logit_weight_norm_sq, w_out.detach().square().sum())
+    # the paper's terms are untouched
+    assert (terms.d_ref, terms.d_pi, terms.grad_penalty) == (base.d_ref, base.d_pi, base.grad_penalty)
+    # gradients: + 2 w W_out on the output weights, nothing anywhere else
+    base.loss.backward()
+    terms.loss.backward()
+    for (name, p_plain), p_reg in zip(plain.named_parameters(), regularized.parameters(), strict=True):
+        extra = 2 * 0.3 * p_reg.detach() if p_reg is w_out else torch.zeros_like(p_reg)
+        torch.testing.assert_close(p_reg.grad - p_plain.grad, extra, rtol=1e-5, atol=1e-6, msg=name)
+
+
+def test_parameter_groups_split_trunk_and_output_layer():
+    disc = Discriminator(6, (8, 4), **PAPER)
+    trunk, head = disc.parameter_groups()
+    assert [p.shape for p in head] == [(1, 4), (1,)]
+    assert head[0] is disc.mlp[-1].weight and head[1] is disc.mlp[-1].bias
+    assert [id(p) for p in trunk + head] == [id(p) for p in disc.parameters()]  # parameters() order, all of them
+
+
+@pytest.mark.parametrize("weight", [-0.1, float("nan"), float("inf")])
+def test_bad_logit_regularization_weight_is_refused(weight):
+    with pytest.raises(ValueError, match="logit_reg_weight"):
+        Discriminator(6, (8, 4), **PAPER, logit_reg_weight=weight)

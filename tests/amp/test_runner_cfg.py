@@ -96,3 +96,19 @@ def test_train_cfg_dict_dumps_to_yaml():
     import yaml  # a project dependency (pyproject.toml)
     train_cfg = build_train_cfg(RUNNER_CFGS["push"]())
     assert yaml.safe_load(yaml.safe_dump(train_cfg)) == train_cfg
+
+
+@pytest.mark.parametrize(("field", "value"), [("num_updates_per_iteration", 0), ("batch_size", 2.5),
+                                              ("learning_rate", 0.0), ("logit_reg_weight", -0.01),
+                                              ("weight_decay", float("nan")), ("output_weight_decay", -1.0)])
+def test_bad_discriminator_training_settings_are_refused_naming_the_field(field, value):
+    amp = RUNNER_CFGS["pump"]().amp
+    with pytest.raises(ValueError, match=f"AMPCfg.{field} must be"):
+        dataclasses.replace(amp, **{field: value})
+
+
+def test_amp_config_dict_of_an_older_learner_is_refused_by_name():
+    values = dataclasses.asdict(RUNNER_CFGS["pump"]().amp)
+    values["num_mini_batches"] = None  # D's batches before they had their own fields
+    with pytest.raises(ValueError, match=r"unknown AMPCfg fields \['num_mini_batches'\]"):
+        AMPCfg.from_dict(values)

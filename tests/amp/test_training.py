@@ -125,3 +125,33 @@ def test_training_takes_the_amp_constants_from_the_gait_config(tmp_path, monkeyp
         torch.testing.assert_close(alg.discriminator.reward(z), 1.5 * (1.0 + torch.tanh(0.25 * alg.discriminator(z))))
     learner = json.loads((log_dir / "config.json").read_text())["learner"]["algorithm"]["amp_cfg"]
     assert (learner["c_amp"], learner["eta"], learner["lambda_gp"]) == (1.5, 0.25, 3.0)
+
+
+def test_disc_flags_override_the_learner_config_and_bad_values_name_the_flag(tmp_path):
+    from newton_skate.amp.training import DISCRIMINATOR_FLAGS, discriminator_overrides
+    from newton_skate.cli import CliError
+
+    assert discriminator_overrides(tiny_args(tmp_path, "pump")) == {}
+    values = {"disc_updates": 3, "disc_batch_size": 512, "disc_lr": 5e-5, "disc_logit_reg": 0.05,
+              "disc_weight_decay": 1e-3, "disc_output_weight_decay": 1e-1}
+    assert values.keys() == DISCRIMINATOR_FLAGS.keys()
+    overrides = discriminator_overrides(tiny_args(tmp_path, "pump", **values))
+    assert overrides == {DISCRIMINATOR_FLAGS[k]: v for k, v in values.items()}
+    for flag, bad in (("disc_updates", 0), ("disc_batch_size", -4), ("disc_lr", 0.0), ("disc_logit_reg", -1.0),
+                      ("disc_weight_decay", float("inf")), ("disc_output_weight_decay", float("nan"))):
+        with pytest.raises(CliError, match="--" + flag.replace("_", "-")):
+            discriminator_overrides(tiny_args(tmp_path, "pump", **{flag: bad}))
+
+
+@pytest.mark.slow
+def test_disc_flags_reach_the_discriminator_and_its_optimizer(tmp_path):
+    _, runner, _, log_dir, _ = build_run(tiny_args(tmp_path, "pump", num_envs=2, disc_updates=3, disc_batch_size=64,
+                                                   disc_lr=5e-5, disc_logit_reg=0.05, disc_weight_decay=1e-3,
+                                                   disc_output_weight_decay=1e-1))
+    alg = runner.alg
+    assert (alg.amp_cfg.num_updates_per_iteration, alg.amp_cfg.batch_size) == (3, 64)
+    assert alg.discriminator.logit_reg_weight == 0.05
+    groups = alg.discriminator_optimizer.param_groups
+    assert [(g["lr"], g["weight_decay"]) for g in groups] == [(5e-5, 1e-3), (5e-5, 1e-1)]
+    saved = json.loads((log_dir / "config.json").read_text())["learner"]["algorithm"]["amp_cfg"]
+    assert (saved["num_updates_per_iteration"], saved["logit_reg_weight"]) == (3, 0.05)

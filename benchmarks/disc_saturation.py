@@ -1,0 +1,200 @@
+"""Discriminator saturation under a fixed policy: D's own training, one setting per run (issue 14, docs/amp.md).
+
+    python -m benchmarks.disc_saturation --gait pump --num-envs 64 --rollouts 4 --iterations 25 \
+        --settings old default --out DIR [--windows DIR/windows_pump.pt]
+
+First it collects ``rollouts`` rollouts of ``num_steps_per_env`` steps from the real ``SkateEnv`` under the
+initial policy (or ``--checkpoint``), scoring the windows exactly as ``AMPPPO.process_env_step`` does (terminal
+windows for worlds that reset, non-finite ones dropped), and saves them (``--windows`` reuses them). Then, per
+setting, it builds a fresh D from the gait's learner config with the setting's ``AMPCfg`` overrides and runs
+``iterations`` learning iterations of ``AMPPPO.update_discriminator`` alone, the code ``update()`` runs: each
+iteration puts the next rollout's windows into the replay buffer (cycling through the collected ones), updates the
+normalizer and trains D; then it scores that rollout's windows and fresh reference windows. The policy does not
+learn, the worst case that issue 14's run came close to (its policy learned nothing): what is measured is how fast
+and how far D separates a fixed policy from the reference, and whether r_amp then still varies across policy
+windows (a policy gradient needs that spread) or is pinned at 0.
+
+Writes ``<out>/disc_saturation_<gait>.csv`` (one row per setting and iteration) and prints one line per iteration.
+Settings: the names of :data:`PRESETS`, or ``name:field=value,field=value`` with ``AMPCfg`` fields.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import torch
+import tyro
+
+OLD_BATCH = -1
+"""``batch_size`` placeholder: the rollout size // 4, as D's mini-batches were sized before (PPO's 4 mini-batches)."""
+
+PRESETS: dict[str, dict] = {
+    "old": {"optimizer": "adam", "num_updates_per_iteration": 20, "batch_size": OLD_BATCH, "learning_rate": 1e-4,
+            "logit_reg_weight": 0.0, "weight_decay": 0.0, "output_weight_decay": 0.0},
+    "default": {},
+    "few_updates": {"num_updates_per_iteration": 2},
+    "logit_reg": {"logit_reg_weight": 0.05},
+    "low_lr": {"learning_rate": 2.5e-5},
+    "weight_decay": {"weight_decay": 1e-3, "output_weight_decay": 1e-1},
+}
+"""Named settings: ``AMPCfg`` overrides of the gait's learner config (``default``: none, today's defaults;
+``old``: the learner as it was before the saturation controls)."""
+
+FIELDS = ("setting", "iteration", "d_updates", "batch_size", "d_ref", "d_policy", "d_gap", "grad_penalty",
+          "r_amp_policy_mean", "r_amp_policy_std", "r_amp_policy_p90", "r_amp_reference_mean", "output_weight_norm",
+          "wall_s")
+
+
+@dataclass(kw_only=True)
+class Args:
+    """Options of ``python -m benchmarks.disc_saturation``."""
+
+    gait: Literal["pump", "push"] = "pump"
+    """Gait (env, reference data, AMP constants)."""
+    out: Path
+    """Output folder (CSV, collected windows)."""
+    settings: tuple[str, ...] = ("old", "default")
+    """Preset names or ``name:field=value,...`` (AMPCfg fields)."""
+    num_envs: int = 64
+    """Worlds of the collecting env."""
+    rollouts: int = 4
+    """Rollouts (of the learner's num_steps_per_env steps) to collect; the iterations cycle through them."""
+    iterations: int = 25
+    """Learning iterations of D per setting."""
+    windows: Path | None = None
+    """Reuse windows saved by an earlier run (skips building the env)."""
+    checkpoint: Path | None = None
+    """Policy to collect with (default: the initial policy)."""
+    device: str = "cpu"
+    """Torch/Warp device."""
+    seed: int = 0
+    """Seed of D's initialization and batches (the same for every setting)."""
+    max_minutes: float | None = None
+    """Stop a setting after the iteration that ends past this budget (CPU: keep each run short)."""
+    threads: int = 1
+    """torch CPU threads (1 is fastest on a shared machine)."""
+
+
+def parse_setting(text: str) -> tuple[str, dict]:
+    """Return (name, AMPCfg overrides) of a preset name or ``name:field=value,...``."""
+    if ":" not in text:
+        if text not in PRESETS:
+            raise ValueError(f"unknown setting {text!r}: use one of {sorted(PRESETS)} or name:field=value,...")
+        return text, dict(PRESETS[text])
+    name, _, body = text.partition(":")
+    overrides = dict(PRESETS.get(name, {}))
+    for item in filter(None, body.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"setting {text!r}: {item!r} is not field=value")
+        overrides[key] = value if key == "optimizer" else (int(value) if value.lstrip("-").isdigit() else float(value))
+    return name, overrides
+
+
+def collect_windows(args: Args) -> tuple[torch.Tensor, object]:
+    """Build the env and learner as train.py does; return (windows ``[rollouts, num_envs * steps, dim]``, runner)."""
+    from newton_skate.amp.training import TrainArgs, build_run
+
+    log_root = Path(tempfile.mkdtemp(prefix="disc_saturation_"))
+    train_args = TrainArgs(gait=args.gait, num_envs=args.num_envs, max_iterations=1, device=args.device,
+                           seed=args.seed, log_root=log_root, run_name="collect",
+                           resume=args.checkpoint)
+    env, runner, _, _, learner = build_run(train_args)
+    alg = runner.alg
+    rollouts = []
+    with torch.inference_mode():
+        obs = env.get_observations().to(runner.device)
+        for _ in range(args.rollouts):
+            rows = []
+            for _ in range(learner.num_steps_per_env):
+                actions = alg.act(obs)
+                obs, _, _, extras = env.step(actions.to(env.device))
+                obs = obs.to(runner.device)
+                windows = alg.scored_amp_windows(obs, extras)
+                rows.append(windows[torch.isfinite(windows).all(dim=-1)].clone())
+            rollouts.append(torch.cat(rows))
+    size = min(r.shape[0] for r in rollouts)
+    return torch.stack([r[:size] for r in rollouts]), runner
+
+
+def run_setting(alg, name: str, overrides: dict, windows: torch.Tensor, args: Args) -> list[dict]:
+    """Train a fresh D with ``overrides`` on the collected rollouts; return one row per iteration."""
+    from newton_skate.amp.discriminator import amp_reward
+    from newton_skate.amp.replay_buffer import AMPReplayBuffer
+
+    rollout_size = windows.shape[1]
+    overrides = dict(overrides)
+    if overrides.get("batch_size") == OLD_BATCH:
+        overrides["batch_size"] = max(1, rollout_size // 4)
+    alg.amp_cfg = dataclasses.replace(alg.base_amp_cfg, **overrides)
+    torch.manual_seed(args.seed)
+    alg.build_discriminator(windows.shape[-1])
+    alg.amp_replay_buffer = AMPReplayBuffer(alg.amp_cfg.replay_buffer_size, windows.shape[-1], device=alg.device)
+    disc = alg.discriminator
+    rows, start = [], time.monotonic()
+    for it in range(args.iterations):
+        rollout = windows[it % windows.shape[0]].to(alg.device)
+        alg.amp_replay_buffer.insert(rollout)
+        loss, d_ref, d_pi, gp, w_norm = alg.update_discriminator(rollout.shape[0]).tolist()
+        with torch.no_grad():
+            r_pi = disc.reward(rollout)
+            r_ref = amp_reward(disc(alg._sample_reference(rollout.shape[0])), eta=disc.eta, c_amp=disc.c_amp)
+        row = {"setting": name, "iteration": it, "d_updates": alg.discriminator_update_count,
+               "batch_size": alg.amp_cfg.batch_size, "d_ref": d_ref, "d_policy": d_pi, "d_gap": d_ref - d_pi,
+               "grad_penalty": gp, "r_amp_policy_mean": r_pi.mean().item(), "r_amp_policy_std": r_pi.std().item(),
+               "r_amp_policy_p90": r_pi.quantile(0.9).item(), "r_amp_reference_mean": r_ref.mean().item(),
+               "output_weight_norm": w_norm, "wall_s": time.monotonic() - start}
+        if not all(math.isfinite(v) for k, v in row.items() if k != "setting"):
+            raise FloatingPointError(f"setting {name}: non-finite D statistics at iteration {it}: {row}")
+        rows.append(row)
+        print(f"[disc_saturation] {name:>14} it {it:3d}  D_gap {row['d_gap']:7.3f}  r_amp(pi) "
+              f"{row['r_amp_policy_mean']:.3f}±{row['r_amp_policy_std']:.3f}  r_amp(ref) "
+              f"{row['r_amp_reference_mean']:.3f}  |W_out| {w_norm:.3f}  {row['wall_s']:.0f} s", flush=True)
+        if args.max_minutes is not None and time.monotonic() - start > 60.0 * args.max_minutes:
+            break
+    return rows
+
+
+def main(args: Args) -> Path:
+    """Collect (or load) windows, run every setting, write the CSV; return its path."""
+    torch.set_num_threads(args.threads)
+    settings = [parse_setting(text) for text in args.settings]  # bad names fail before anything is built
+    args.out.mkdir(parents=True, exist_ok=True)
+    windows_path = args.out / f"windows_{args.gait}.pt"
+    if args.windows is not None:
+        windows = torch.load(args.windows, map_location="cpu")
+        from newton_skate.amp.training import TrainArgs, build_run
+
+        # a 1-world run for the learner, its reference data and the gait's config (no rollouts needed)
+        train_args = TrainArgs(gait=args.gait, num_envs=1, max_iterations=1, device=args.device, seed=args.seed,
+                               log_root=Path(tempfile.mkdtemp(prefix="disc_saturation_")), run_name="d_only")
+        _, runner, _, _, _ = build_run(train_args)
+    else:
+        windows, runner = collect_windows(args)
+        torch.save(windows.cpu(), windows_path)
+        print(f"[disc_saturation] collected {tuple(windows.shape)} windows -> {windows_path}", flush=True)
+    alg = runner.alg
+    alg.base_amp_cfg = alg.amp_cfg
+    path = args.out / f"disc_saturation_{args.gait}.csv"
+    new_file = not path.exists()
+    with open(path, "a", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=FIELDS)
+        if new_file:
+            writer.writeheader()
+        for name, overrides in settings:
+            for row in run_setting(alg, name, overrides, windows, args):
+                writer.writerow(row)
+            file.flush()
+    print(f"[disc_saturation] wrote {path}", flush=True)
+    return path
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
