@@ -81,7 +81,8 @@ while [ $i -lt ${#parts[@]} ]; do
     sweep)
       if [ "$tiny" = 1 ]; then
         sizes=(--worlds 2 4 --figure-worlds 4 --wheel-models slices:1 sphere --other-worlds-wheel-models slices:1
-               --env-steps 2 --warmup 1 --stats-steps 1 --train-iterations 1 --train-warmup 0 --num-steps-per-env 2)
+               --env-steps 2 --warmup 1 --stats-steps 1 --train-iterations 1 --train-warmup 0 --num-steps-per-env 2
+               --variant-wheel-model slices:1)
       else
         # priority order (a cut budget drops the tail): 4096 slices:9 with its bare physics and the humanoid (it
         # carries the ~3 min first compile), the variants (1.0 min), 16384, 1024, then slices:1 / slices:15 at
