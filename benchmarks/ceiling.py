@@ -4,7 +4,8 @@
     python -m benchmarks.ceiling --device cpu --worlds 2 --env-steps 2 --warmup 1 --stats-steps 1 --tag cpu_smoke
 
 ``benchmarks.throughput --ceiling`` measures the same rows inside its sweep (one CSV, one figure), so every figure
-reads as "ours / bare physics" measured on the same card in the same run. The two ceilings:
+reads as "ours / bare physics" measured on the same card in the same run; there the bare row times the env's own
+simulator (reset to the crouch) right after the env-only steps, instead of building a second one. The two ceilings:
 
 - ``bare`` (per wheel model): our robot's Newton model stepped by ``SolverMuJoCo`` (MuJoCo Warp) exactly as the
   simulator steps it — same asset, wheel model, solver options and contact buffers — but with nothing else: no

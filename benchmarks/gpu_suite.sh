@@ -86,12 +86,12 @@ while [ $i -lt ${#parts[@]} ]; do
       else
         # priority order (a cut budget drops the tail): 4096 slices:9 with its bare physics and the humanoid (it
         # carries the ~3 min first compile), the variants (1.0 min), 16384, 1024, then slices:1 / slices:15 at
-        # 4096 (cost ratio); no new configuration after minute 5.2
+        # 4096 (cost ratio); no new configuration after minute 5.1
         sizes=(--worlds 4096 16384 1024 --figure-worlds 4096 --wheel-models slices:9 slices:1 slices:15
                --other-worlds-wheel-models slices:9 --env-steps 100 --warmup 10 --stats-steps 5
-               --train-iterations 3 --train-warmup 1 --max-minutes 5.2 --variants-max-minutes 1.0)
+               --train-iterations 3 --train-warmup 1 --max-minutes 5.1 --variants-max-minutes 1.0)
       fi
-      run 380 python3 -m benchmarks.throughput "${dev[@]}" "${sizes[@]}" --ceiling --variants "${variants[@]}" \
+      run 365 python3 -m benchmarks.throughput "${dev[@]}" "${sizes[@]}" --ceiling --variants "${variants[@]}" \
         --tag "$tag" --out-dir "$out"
       rc=$?
       # redraw figure and tables from whatever rows were written (also after a timeout)
