@@ -19,7 +19,8 @@ are never reallocated. ``RobotConstants`` holds the per-joint constants and per-
 | foot_pos_w          | [W, 2] vec3       | foot link origins (0 = left, 1 = right)                           | m      |
 | foot_quat_w         | [W, 2] quat       | foot link orientations                                            | -      |
 | key_points_w        | [W, 4] vec3       | L hand, R hand, L foot, R foot key points (kernels/math.py)      | m       |
-| nonwheel_contact    | [W] float         | number of non-wheel bodies touching the ground                    | -      |
+| fall_contact        | [W] float         | fall bodies touching the ground (``TerminationCfg``: trunk, head, upper arms) | - |
+| undesired_contact   | [W] float         | other non-wheel bodies touching it (thighs, shins, feet, hands)   | -      |
 | actions             | [W, 21] float     | policy action applied this step                                   | -      |
 | prev_actions        | [W, 21] float     | policy action of the step before                                  | -      |
 | prev_joint_vel      | [W, 21] float     | joint velocities one control step earlier                         | rad/s  |
@@ -55,7 +56,8 @@ class RobotFrame:
     foot_pos_w: wp.array2d[wp.vec3]
     foot_quat_w: wp.array2d[wp.quat]
     key_points_w: wp.array2d[wp.vec3]
-    nonwheel_contact: wp.array[float]
+    fall_contact: wp.array[float]
+    undesired_contact: wp.array[float]
     actions: wp.array2d[float]
     prev_actions: wp.array2d[float]
     prev_joint_vel: wp.array2d[float]
@@ -90,7 +92,8 @@ _FRAME_SHAPES: dict[str, tuple[int | None, ...]] = {
     "foot_pos_w": (None, NUM_FEET),
     "foot_quat_w": (None, NUM_FEET),
     "key_points_w": (None, NUM_KEY_POINTS),
-    "nonwheel_contact": (None,),
+    "fall_contact": (None,),
+    "undesired_contact": (None,),
     "actions": (None, NUM_CONTROLLED_JOINTS),
     "prev_actions": (None, NUM_CONTROLLED_JOINTS),
     "prev_joint_vel": (None, NUM_CONTROLLED_JOINTS),

@@ -211,8 +211,8 @@ def action_rate_l2(x: RewardInputs, world: int) -> float:
 
 @wp.func
 def undesired_contacts(x: RewardInputs, world: int) -> float:
-    """Number of non-wheel bodies touching the ground, docs/rewards.md#undesired_contacts."""
-    return x.frame.nonwheel_contact[world]
+    """Number of undesired-contact bodies touching the ground, docs/rewards.md#undesired_contacts."""
+    return x.frame.undesired_contact[world]
 
 
 @wp.func

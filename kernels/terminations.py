@@ -1,4 +1,4 @@
-"""Episode terminations: non-finite state, fall (height, tilt), undesired contact, time-out.
+"""Episode terminations: non-finite state, fall (height, tilt, fall-body ground contact), time-out.
 
 Checked once per control step after the physics substeps, in this priority order (the first that holds is
 the reason):
@@ -9,13 +9,20 @@ the reason):
 | 1    | NON_FINITE           | any NaN/inf in root pose/twist, joint pos/vel or actions                  | terminated |
 | 2    | BASE_TOO_LOW         | root height z < ``min_base_height``                                       | terminated |
 | 3    | TILT                 | angle between trunk z and world up > ``max_tilt``                         | terminated |
-| 4    | UNDESIRED_CONTACT    | ``nonwheel_contact > 0`` and ``terminate_on_contact != 0``                | terminated |
+| 4    | FALL_CONTACT         | ``fall_contact > 0`` and ``terminate_on_contact != 0``                    | terminated |
 | 5    | TIME_OUT             | ``episode_time + dt/2 >= episode_length`` (dt/2 absorbs float summation)  | time_out   |
 
 ``terminated[w] = 1`` for codes 1-4 (a true MDP end: no bootstrapping), ``time_out[w] = 1`` for code 5 only
 (rsl-rl ``extras["time_outs"]``: bootstrap), ``done[w] = terminated | time_out`` (the env's reset mask).
 A time-out that coincides with a fall counts as the fall. The thresholds are ``TerminationParams`` struct
 fields (constants of a gait, baked into a captured graph like any launch argument).
+
+Ground contacts (the paper is silent; our choice, ``TerminationCfg``): ``fall_contact`` counts the bodies whose
+touch means a fall (trunk with the pelvis, head, upper arms) and ends the episode; ``undesired_contact`` counts
+the other non-wheel bodies (thighs, shins/knees, foot boxes, skate frames, forearms/hands) and only feeds the
+undesired_contacts penalty (kernels/rewards.py), so a brush of a hand or a tipped skate costs instead of ending
+the episode. A T1 whose knee reaches the floor has its trunk below ``min_base_height`` (kneeling: ≈ 0.37 m), so a
+kneel still ends, as BASE_TOO_LOW.
 
 Public API: ``TerminationReason`` (IntEnum), ``TerminationParams``/``make_termination_params(...)``,
 ``launch_check_terminations(frame, params, terminated, time_out, done, reason, device)``.
@@ -37,7 +44,7 @@ class TerminationReason(enum.IntEnum):
     NON_FINITE = 1
     BASE_TOO_LOW = 2
     TILT = 3
-    UNDESIRED_CONTACT = 4
+    FALL_CONTACT = 4
     TIME_OUT = 5
 
 
@@ -52,7 +59,7 @@ class TerminationParams:
     episode_length: float
     """[s]"""
     terminate_on_contact: int
-    """Nonzero: a non-wheel ground contact ends the episode."""
+    """Nonzero: a fall body's ground contact ends the episode."""
 
 
 def make_termination_params(
@@ -97,7 +104,7 @@ def check_terminations_kernel(
         code = 2
     elif tilt_angle(frame.root_quat_w[world]) > params.max_tilt:
         code = 3
-    elif params.terminate_on_contact != 0 and frame.nonwheel_contact[world] > 0.0:
+    elif params.terminate_on_contact != 0 and frame.fall_contact[world] > 0.0:
         code = 4
     elif frame.episode_time[world] + wp.static(0.5 * DT_CONTROL) >= params.episode_length:
         code = 5

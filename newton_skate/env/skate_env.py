@@ -154,7 +154,8 @@ class SkateEnv(VecEnv):
             foot_pos_w=s.foot_pos_w,
             foot_quat_w=s.foot_quat_w,
             key_points_w=s.key_points_w,
-            nonwheel_contact=s.nonwheel_contact,
+            fall_contact=s.fall_contact,
+            undesired_contact=s.undesired_contact,
             actions=b.actions,
             prev_actions=b.prev_actions,
             prev_joint_vel=b.prev_joint_vel,
@@ -184,6 +185,7 @@ class SkateEnv(VecEnv):
         self.curriculum_scales = wp.ones(len(self.term_keys), dtype=float, device=dev)
         self.curriculum = curriculum.CurriculumSchedule.build(cfg.curricula, self.term_keys, device=dev)
         t = cfg.terminations
+        self.sim.set_ground_contact_bodies(fall=t.fall_contact_bodies, undesired=t.undesired_contact_bodies)
         self.termination_params = terminations.make_termination_params(
             min_base_height=t.min_base_height,
             max_tilt=t.max_tilt,

@@ -18,6 +18,7 @@ Choices (measured on CPU, see the issue note and ``benchmarks/``):
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,6 +54,17 @@ GROUND_CONTACTS = ("all", "wheels")
 GROUND_PROBE_HEIGHT = 0.0
 """[m] A non-wheel shape whose lowest point is below this height touches the ground (``ground_contacts="wheels"``);
 0 is the plane itself, as a solver contact with zero margin."""
+
+
+class GroundContactClass(enum.IntEnum):
+    """What a non-wheel body's ground touch means (``SkateSimulator.set_ground_contact_bodies``)."""
+
+    IGNORED = 0
+    """Not counted (the wheels, whose contact is ``wheel_contact``; bodies without collision shapes)."""
+    UNDESIRED = 1
+    """Counted in ``buffers.undesired_contact`` (the undesired_contacts penalty)."""
+    FALL = 2
+    """Counted in ``buffers.fall_contact`` (ends the episode)."""
 
 
 def contact_capacity(model: WheelModel, *, wheels_only: bool = False) -> int:
@@ -217,12 +229,15 @@ def clear_contact_sums_kernel(
     wheel_normal_force: wp.array2d[float],
     nonwheel_contact: wp.array[float],
     contact_count: wp.array[wp.int32],
+    body_ground_touch: wp.array2d[wp.int32],
 ):
     world = wp.tid()
     for k in range(NUM_WHEELS):
         wheel_normal_force[world, k] = 0.0
     nonwheel_contact[world] = 0.0
     contact_count[world] = 0
+    for body in range(body_ground_touch.shape[1]):
+        body_ground_touch[world, body] = 0
 
 
 @wp.kernel
@@ -235,11 +250,13 @@ def accumulate_ground_contacts_kernel(
     shape_body: wp.array[wp.int32],
     shape_wheel: wp.array[wp.int32],
     shapes_per_world: int,
+    bodies_per_world: int,
     robot_shape_count: int,
     # outputs
     wheel_normal_force: wp.array2d[float],
     nonwheel_contact: wp.array[float],
     contact_count: wp.array[wp.int32],
+    body_ground_touch: wp.array2d[wp.int32],
 ):
     contact = wp.tid()
     if contact >= rigid_contact_count[0]:
@@ -264,6 +281,7 @@ def accumulate_ground_contacts_kernel(
         wp.atomic_add(wheel_normal_force, world, slot, normal_force)
     else:
         wp.atomic_add(nonwheel_contact, world, 1.0)
+        body_ground_touch[world, shape_body[robot_shape] - world * bodies_per_world] = 1  # same value from all
 
 
 @wp.func
@@ -293,9 +311,11 @@ def probe_ground_touch_kernel(
     shape_scale: wp.array[wp.vec3],
     probe_shapes: wp.array[wp.int32],
     shapes_per_world: int,
+    bodies_per_world: int,
     ground_height: float,
-    # output
+    # outputs
     nonwheel_contact: wp.array[float],
+    body_ground_touch: wp.array2d[wp.int32],
 ):
     """Count the probe shapes of each world whose lowest point is below ``ground_height`` (ground touch)."""
     world, k = wp.tid()
@@ -303,6 +323,30 @@ def probe_ground_touch_kernel(
     pose = wp.transform_multiply(body_q[shape_body[shape]], shape_transform[shape])
     if shape_lowest_z(shape_type[shape], shape_scale[shape], pose) < ground_height:
         wp.atomic_add(nonwheel_contact, world, 1.0)
+        body_ground_touch[world, shape_body[shape] - world * bodies_per_world] = 1
+
+
+@wp.kernel
+def count_ground_touch_kernel(
+    body_ground_touch: wp.array2d[wp.int32],
+    body_contact_class: wp.array[wp.int32],
+    # outputs
+    fall_contact: wp.array[float],
+    undesired_contact: wp.array[float],
+):
+    """Count each world's bodies touching the ground per ``GroundContactClass`` (a body counts once)."""
+    world = wp.tid()
+    falls = float(0.0)
+    undesired = float(0.0)
+    for body in range(body_contact_class.shape[0]):
+        if body_ground_touch[world, body] != 0:
+            kind = body_contact_class[body]
+            if kind == 2:
+                falls += 1.0
+            elif kind == 1:
+                undesired += 1.0
+    fall_contact[world] = falls
+    undesired_contact[world] = undesired
 
 
 @wp.kernel
@@ -379,7 +423,7 @@ def reset_joint_state_kernel(
 class SimBuffers:
     """Per-world arrays in our joint order, allocated once; the env kernels read them."""
 
-    def __init__(self, num_worlds: int, device):
+    def __init__(self, num_worlds: int, device, *, bodies_per_world: int = 1):
         w = num_worlds
         self.joint_target = wp.zeros((w, NUM_BODY_JOINTS), dtype=float, device=device)
         """PD position targets [rad], ``[world, 23]``."""
@@ -394,6 +438,12 @@ class SimBuffers:
         self.wheel_contact = wp.zeros((w, NUM_WHEELS), dtype=float, device=device)
         self.nonwheel_contact = wp.zeros(w, dtype=float, device=device)
         """Ground contacts of non-wheel shapes (count)."""
+        self.body_ground_touch = wp.zeros((w, bodies_per_world), dtype=wp.int32, device=device)
+        """1 where a body's non-wheel shape touches the ground, ``[world, bodies_per_world]``."""
+        self.fall_contact = wp.zeros(w, dtype=float, device=device)
+        """Bodies of class ``GroundContactClass.FALL`` touching the ground (count)."""
+        self.undesired_contact = wp.zeros(w, dtype=float, device=device)
+        """Bodies of class ``GroundContactClass.UNDESIRED`` touching the ground (count)."""
         self.contact_count = wp.zeros(w, dtype=wp.int32, device=device)
         """Ground contacts per world (count)."""
         self.root_pos_w = wp.zeros(w, dtype=wp.vec3, device=device)
@@ -468,7 +518,7 @@ class SkateSimulator:
         self.state_0 = self.model.state()
         self.state_1 = self.model.state()
         self.control = self.model.control()
-        self.buffers = SimBuffers(cfg.num_worlds, self.device)
+        self.buffers = SimBuffers(cfg.num_worlds, self.device, bodies_per_world=self.layout.bodies_per_world)
         self._upload_layout()
         self.overflow_flags = wp.zeros(cfg.num_worlds, dtype=wp.int32, device=self.device)
         """OR of the solver's buffer-overflow bits (``capacity_overflow_mask``) over the last control step."""
@@ -512,6 +562,45 @@ class SkateSimulator:
         probes = np.flatnonzero(layout.shape_is_collider & (layout.shape_wheel < 0)).astype(np.int32)
         self._probe_shapes = wp.array(probes, dtype=wp.int32, device=dev)
         """Shapes (index in a world) whose ground touch is a height test when ``ground_probe``."""
+        colliding = self._colliding_nonwheel_bodies()
+        self._body_contact_class = wp.array(
+            np.where(np.isin(np.arange(layout.bodies_per_world), colliding), GroundContactClass.UNDESIRED, 0).astype(
+                np.int32
+            ),
+            dtype=wp.int32,
+            device=dev,
+        )
+        """``GroundContactClass`` of each body; until ``set_ground_contact_bodies``: every colliding one UNDESIRED."""
+
+    def _colliding_nonwheel_bodies(self) -> np.ndarray:
+        lay = self.layout
+        shape_body = self.model.shape_body.numpy()[: lay.shapes_per_world]
+        return np.unique(shape_body[lay.shape_is_collider & (lay.shape_wheel < 0)])
+
+    def set_ground_contact_bodies(self, *, fall: tuple[str, ...], undesired: tuple[str, ...]) -> None:
+        """Classify the non-wheel bodies' ground touch: ``fall`` bodies count in ``buffers.fall_contact``,
+        ``undesired`` ones in ``buffers.undesired_contact``; every colliding non-wheel body must be in one set.
+
+        Raises:
+            ValueError: an unknown or wheel body, a body in both sets, or a colliding body in neither.
+        """
+        names = self.layout.body_names
+        unknown = [n for n in (*fall, *undesired) if n not in names]
+        if unknown:
+            raise ValueError(f"ground-contact bodies {unknown} are not bodies of the model; bodies: {list(names)}")
+        both = sorted(set(fall) & set(undesired))
+        if both:
+            raise ValueError(f"bodies {both} are both fall and undesired ground-contact bodies")
+        wheels = sorted({names[b] for b in self.layout.wheel_bodies} & {*fall, *undesired})
+        if wheels:
+            raise ValueError(f"wheel bodies {wheels} cannot be fall or undesired ground-contact bodies")
+        classes = np.zeros(self.layout.bodies_per_world, dtype=np.int32)
+        classes[[names.index(n) for n in undesired]] = GroundContactClass.UNDESIRED
+        classes[[names.index(n) for n in fall]] = GroundContactClass.FALL
+        missing = [names[b] for b in self._colliding_nonwheel_bodies() if classes[b] == 0]
+        if missing:
+            raise ValueError(f"colliding bodies {missing} are neither fall nor undesired ground-contact bodies")
+        self._body_contact_class.assign(classes)
 
     def default_joint_pos(self) -> np.ndarray:
         """Default skating crouch [23] in our joint order [rad]."""
@@ -705,7 +794,7 @@ class SkateSimulator:
         wp.launch(
             clear_contact_sums_kernel,
             dim=self.num_worlds,
-            outputs=[b.wheel_normal_force, b.nonwheel_contact, b.contact_count],
+            outputs=[b.wheel_normal_force, b.nonwheel_contact, b.contact_count, b.body_ground_touch],
             device=self.device,
         )
         c = self.contacts
@@ -721,9 +810,10 @@ class SkateSimulator:
                 self.model.shape_body,
                 self._shape_wheel,
                 lay.shapes_per_world,
+                lay.bodies_per_world,
                 self._robot_shape_count,
             ],
-            outputs=[b.wheel_normal_force, b.nonwheel_contact, b.contact_count],
+            outputs=[b.wheel_normal_force, b.nonwheel_contact, b.contact_count, b.body_ground_touch],
             device=self.device,
         )
         if self.ground_probe and self._probe_shapes.shape[0] > 0:
@@ -732,10 +822,17 @@ class SkateSimulator:
                 probe_ground_touch_kernel,
                 dim=(self.num_worlds, self._probe_shapes.shape[0]),
                 inputs=[s.body_q, m.shape_body, m.shape_transform, m.shape_type, m.shape_scale, self._probe_shapes,
-                        lay.shapes_per_world, GROUND_PROBE_HEIGHT],
-                outputs=[b.nonwheel_contact],
+                        lay.shapes_per_world, lay.bodies_per_world, GROUND_PROBE_HEIGHT],
+                outputs=[b.nonwheel_contact, b.body_ground_touch],
                 device=self.device,
             )
+        wp.launch(
+            count_ground_touch_kernel,
+            dim=self.num_worlds,
+            inputs=[b.body_ground_touch, self._body_contact_class],
+            outputs=[b.fall_contact, b.undesired_contact],
+            device=self.device,
+        )
         wp.launch(
             threshold_wheel_contacts_kernel,
             dim=(self.num_worlds, NUM_WHEELS),

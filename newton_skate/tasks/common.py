@@ -151,7 +151,19 @@ class TerminationCfg:
     max_tilt: float = 1.0
     """Trunk tilt from vertical beyond which the robot has fallen [rad]."""
     terminate_on_contact: bool = True
-    """End the episode when a non-wheel body touches the ground."""
+    """End the episode when a ``fall_contact_bodies`` body touches the ground."""
+    fall_contact_bodies: tuple[str, ...] = ("Trunk", "H2", "AL3", "AR3")
+    """Bodies whose ground contact is a fall and ends the episode (our choice): trunk (the T1's pelvis is part of
+    the Trunk link), head (H2) and upper arms (AL3/AR3)."""
+    undesired_contact_bodies: tuple[str, ...] = (
+        "Hip_Yaw_Left", "Hip_Yaw_Right",  # thighs
+        "Shank_Left", "Shank_Right",  # shins and knees
+        "left_foot_link", "right_foot_link",  # foot boxes above the skates: a tipped skate
+        "Left_Skate_Frame", "Right_Skate_Frame",  # no collision shape in the asset today
+        "left_hand_link", "right_hand_link",  # forearms and hands brushing the floor
+    )
+    """Non-wheel bodies whose ground contact is penalized (undesired_contacts) but does not end the episode. Every
+    colliding non-wheel body must be in one of the two sets (``SkateSimulator.set_ground_contact_bodies``)."""
 
 
 @dataclass(kw_only=True)

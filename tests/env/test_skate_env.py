@@ -162,3 +162,25 @@ def test_reference_start_agrees_with_the_command_and_its_velocities_read_back():
         np.testing.assert_allclose(s.root_ang_vel_w.numpy(), states["root_ang_vel_w"], atol=1e-4)
     assert np.abs(states["root_ang_vel_w"]).max() > 0.05  # the moving frames turn: the COM term matters
     env.set_command()
+
+
+def test_shin_contact_is_penalized_and_a_trunk_contact_ends_the_episode():
+    from newton_skate.kernels.math import DT_CONTROL
+
+    from newton_skate.sim.simulator import SimConfig
+    from tests.sim.test_ground_contacts import kneeling_and_lying_worlds
+
+    cfg = GAITS["pump"]()
+    # set the height and tilt rules aside (a kneeling T1 is also too low, one on its back too tilted): the contact
+    # rule alone decides here
+    cfg.terminations.min_base_height, cfg.terminations.max_tilt = -1.0, 4.0
+    sim_cfg = SimConfig(num_worlds=2, device="cpu", physics_dt=1e-5, decimation=1)  # keeps the reset pose
+    env = SkateEnv(cfg, num_envs=2, device="cpu", sim_cfg=sim_cfg)
+    kneeling_and_lying_worlds(env.sim)
+    _, _, done, extras = env.step(torch.zeros(2, 21))
+    k = env.term_keys.index("undesired_contacts")
+    terms = env.buf.terms_out.numpy()
+    assert done[0] == 0 and env.buf.reason.numpy()[0] == TerminationReason.NONE  # kneeling: penalized, goes on
+    assert terms[0, k] == pytest.approx(2 * cfg.rewards.undesired_contacts * DT_CONTROL)  # two shins
+    assert done[1] == 1 and env.buf.reason.numpy()[1] == TerminationReason.FALL_CONTACT  # on its back: a fall
+    assert float(extras["log"]["Episode_Termination/fall_contact"]) > 0

@@ -28,7 +28,7 @@ class _Pipeline:
         a = random_frame_arrays(rng, num_worlds)
         a["root_pos_w"][:, 2] = 0.7
         a["root_quat_w"][:] = [0.0, 0.0, 0.0, 1.0]
-        a["nonwheel_contact"][:] = 0.0
+        a["fall_contact"][:] = 0.0
         self.frame = frame_from_arrays(a, device)
         self.constants = constants_from_arrays(constants_arrays(rng, num_worlds), device)
         self.filters = filters.VelocityFilterState.allocate(num_worlds, device=device)

@@ -18,7 +18,7 @@ def _healthy(rng: np.random.Generator, num_worlds: int) -> dict[str, np.ndarray]
     a = random_frame_arrays(rng, num_worlds)
     a["root_pos_w"][:, 2] = 0.7
     a["root_quat_w"][:] = Rotation.from_euler("xyz", [0.2, -0.3, 1.0]).as_quat()  # tilt < 1 rad
-    a["nonwheel_contact"][:] = 0.0
+    a["fall_contact"][:] = 0.0
     a["episode_time"][:] = 3.0
     return a
 
@@ -38,11 +38,11 @@ def test_each_reason(device, rng):
     a["actions"][3, 20] = -np.inf
     a["root_pos_w"][4, 2] = 0.3
     a["root_quat_w"][5] = Rotation.from_euler("y", 1.2).as_quat()
-    a["nonwheel_contact"][6] = 1.0
+    a["fall_contact"][6] = 1.0
     a["episode_time"][7] = 12.0 - 0.02 * 0.4  # within dt/2 of the end: time-out
     a["episode_time"][8] = 12.0 - 0.02 * 0.6  # one more step to go
     terminated, time_out, done, reason = _run(a, device)
-    expected = [R.NONE, R.NON_FINITE, R.NON_FINITE, R.NON_FINITE, R.BASE_TOO_LOW, R.TILT, R.UNDESIRED_CONTACT,
+    expected = [R.NONE, R.NON_FINITE, R.NON_FINITE, R.NON_FINITE, R.BASE_TOO_LOW, R.TILT, R.FALL_CONTACT,
                 R.TIME_OUT, R.NONE]
     np.testing.assert_array_equal(reason, expected)
     np.testing.assert_array_equal(terminated, [0, 1, 1, 1, 1, 1, 1, 0, 0])
@@ -55,12 +55,22 @@ def test_priority_and_contact_switch(device, rng):
     a["root_pos_w"][0, 2] = np.nan  # NaN height: non-finite, not "too low"
     a["root_pos_w"][1, 2] = 0.2
     a["episode_time"][1] = 20.0  # a fall at the time limit is a fall
-    a["nonwheel_contact"][2] = 2.0
+    a["fall_contact"][2] = 2.0
     _, time_out, _, reason = _run(a, device)
-    np.testing.assert_array_equal(reason, [R.NON_FINITE, R.BASE_TOO_LOW, R.UNDESIRED_CONTACT])
+    np.testing.assert_array_equal(reason, [R.NON_FINITE, R.BASE_TOO_LOW, R.FALL_CONTACT])
     assert time_out.sum() == 0
     _, _, _, reason = _run(a, device, terminate_on_contact=False)
     assert reason[2] == R.NONE
+
+
+def test_undesired_contacts_do_not_terminate(device, rng):
+    a = _healthy(rng, 3)
+    a["undesired_contact"][:] = [0.0, 2.0, 5.0]  # shins, feet, hands on the floor: penalized, not a fall
+    a["fall_contact"][2] = 1.0
+    terminated, _, done, reason = _run(a, device)
+    np.testing.assert_array_equal(reason, [R.NONE, R.NONE, R.FALL_CONTACT])
+    np.testing.assert_array_equal(terminated, [0, 0, 1])
+    np.testing.assert_array_equal(done, [0, 0, 1])
 
 
 @pytest.mark.parametrize("tilt, reason", [(0.95, R.NONE), (1.05, R.TILT), (3.0, R.TILT)])
