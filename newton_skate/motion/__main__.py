@@ -49,10 +49,12 @@ class BuildArgs:
     """Joints of --source that are not T1 joints, to ignore."""
     fill_missing: tuple[str, ...] = ()
     """T1 joints that --source lacks, held at the default pose."""
-    stats: bool | None = None
-    """Also write the stats report and figure (docs/motion_stats_<gait>.*); default: when writing the default path."""
+    stats: bool = True
+    """Also write the stats report and figure (motion_stats_<gait>.{json,md}, figures/motion_speed_<gait>.png)
+    into --stats-dir, or into docs/ when the dataset goes to its default path (--out elsewhere without
+    --stats-dir writes no report, so a trial build never overwrites the committed one)."""
     stats_dir: Path | None = None
-    """Folder of the stats report (default docs/)."""
+    """Folder of the stats report."""
     rollout_steps: int = 150
     """Steps of the default-crouch rollout the stats compare against (0: skip that probe)."""
     settings: ProcessSettings = field(default_factory=ProcessSettings)
@@ -70,7 +72,7 @@ def run_build(args: BuildArgs) -> Path:
                                   fill_missing=args.fill_missing)
     print(text)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
-    if args.stats if args.stats is not None else args.out is None:
+    if args.stats and (args.out is None or args.stats_dir is not None):
         for written in write_stats(args.gait, dataset=path, out_dir=args.stats_dir,
                                    rollout_steps=args.rollout_steps):
             print(f"wrote {written}")
@@ -89,9 +91,12 @@ def stats(gait: Gait, dataset: Path | None = None, out_dir: Path | None = None, 
 
 
 def view(file: tyro.conf.Positional[Path], rrd: Path = Path("motion.rrd"), seconds: float | None = None,
-         segment: int | None = None) -> None:
-    """Replay a clip or dataset (all segments, or --segment K) on the T1 in rerun and save it as an .rrd file."""
-    path = record_clip(load_any_clip(file, segment=segment), rrd, max_seconds=seconds)
+         segment: int | None = None, stride: int = 1) -> None:
+    """Replay a clip or dataset (all segments, or --segment K) on the T1 in rerun and save it as an .rrd file.
+
+    --stride N records every N-th frame (smaller files; the replay keeps real time).
+    """
+    path = record_clip(load_any_clip(file, segment=segment), rrd, max_seconds=seconds, stride=stride)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
 
 

@@ -157,13 +157,27 @@ def solve_ik(
     for _ in range(settings.iterations):
         state = forward_kinematics(root_pos, root_rot.as_quat(), q)
         jac, err, weight, _, _ = residuals(state)
-        jtw = jac.transpose(0, 2, 1) * weight[None, None, :]
-        lhs = jtw @ jac + settings.damping * np.eye(num_vars)
-        rhs = np.einsum("tvm,tm->tv", jtw, err)
-        # Posture: w_post |q_free - q_nom|² adds w_post I and w_post (q_nom - q) to the normal equations.
-        lhs[:, num_base:, num_base:] += settings.posture_weight * np.eye(len(free))
-        rhs[:, num_base:] += settings.posture_weight * (q_nominal - q[:, free])
-        delta = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+
+        def step(jac):
+            """The damped least-squares step for Jacobians [T, m, n]."""
+            jtw = jac.transpose(0, 2, 1) * weight[None, None, :]
+            lhs = jtw @ jac + settings.damping * np.eye(num_vars)
+            rhs = np.einsum("tvm,tm->tv", jtw, err)
+            # Posture: w_post |q_free - q_nom|² adds w_post I and w_post (q_nom - q) to the normal equations.
+            lhs[:, num_base:, num_base:] += settings.posture_weight * np.eye(len(free))
+            rhs[:, num_base:] += settings.posture_weight * (q_nominal - q[:, free])
+            return np.linalg.solve(lhs, rhs[..., None])[..., 0]
+
+        delta = step(jac)
+        # Active set: a joint at a bound that the step pushes further out is frozen for this step (its Jacobian
+        # column zeroed), so the other joints and the base take up its share instead of being undone by the clip.
+        target = q[:, free] + delta[:, num_base:]
+        blocked = ((target < lower) & (q[:, free] <= lower + 1e-9)) | ((target > upper) & (q[:, free] >= upper - 1e-9))
+        if blocked.any():
+            jac = jac.copy()
+            jac[:, :, num_base:] *= ~blocked[:, None, :]
+            delta = step(jac)
+            delta[:, num_base:] *= ~blocked
         if num_base:
             root_pos = root_pos + delta[:, 0:3]
             root_rot = Rotation.from_rotvec(delta[:, 3:6]) * root_rot

@@ -49,6 +49,9 @@ from newton_skate.robot.skate import SkateParams
 
 SESSION_IK = IKSettings(limit_fraction=0.9)
 """Sessions keep the legs inside the env's soft joint limits (0.9 of each range); the residual is reported."""
+SESSION_FOOT_WEIGHT = 10.0
+"""Skate pose tasks weigh this much more than the trunk's: where a soft limit is reached the trunk gives way,
+and the grounded skates keep rolling along their heading."""
 
 
 @dataclass(kw_only=True)
@@ -177,11 +180,12 @@ class PumpSessionParams:
     """Synthesis rate [Hz]."""
     period_table: tuple[tuple[float, float], ...] = ((0.0, 2.6), (0.1, 2.5), (0.3, 2.2), (0.5, 1.6), (0.7, 1.3))
     """(speed [m/s], open-close period [s]): cadence rises with speed."""
-    yaw_amplitude: float = 0.31
-    """Ψ, the skates' peak yaw once pumping [rad] (≈ 18°; width amplitude 2 v tan Ψ / ω)."""
+    yaw_amplitude: tuple[tuple[float, float], ...] = ((0.0, 0.29), (0.4, 0.29), (0.7, 0.25))
+    """(speed, Ψ): the skates' peak yaw once pumping [rad] (17° → 14° when fast; width amplitude 2 v tan Ψ / ω,
+    so the narrowest stance stays off the hip-roll soft limit)."""
     pump_speed: float = 0.12
     """Speed at which the pumping reaches full yaw amplitude [m/s] (smoothstep from 0)."""
-    stance_width: tuple[tuple[float, float], ...] = ((0.0, 0.27), (0.3, 0.30), (0.7, 0.32))
+    stance_width: tuple[tuple[float, float], ...] = ((0.0, 0.27), (0.3, 0.31), (0.7, 0.34))
     """(speed, mean skate separation [m]): the hourglass stays inside feet_too_near/far (0.15/0.45 m)."""
     relax_length: float = 1.5
     """L: travel over which a skate relaxes to its stance half width [m]."""
@@ -215,7 +219,7 @@ def synthesize_pump_session(params: PumpSessionParams, *, skate: SkateParams | N
     phase = np.cumsum(2.0 * np.pi / _interp(v, p.period_table) * (1.0 + noise(var.period)) * dt)
     pumping = _smoothstep(v / p.pump_speed)
     amp_scale = 1.0 + noise(var.amplitude)
-    psi = p.yaw_amplitude * pumping * amp_scale * np.sin(phase)
+    psi = _interp(v, p.yaw_amplitude) * pumping * amp_scale * np.sin(phase)
 
     # Fore-aft offsets: a slow random stagger plus a scissor that follows the phase (skates roll along x).
     stagger = noise(var.fore_aft, 3.0 * var.spacing) + p.fore_aft_phase * pumping * np.sin(phase + 0.7)
@@ -252,7 +256,7 @@ def synthesize_pump_session(params: PumpSessionParams, *, skate: SkateParams | N
     targets = _Targets(trunk, _trunk_rotation(pitch, roll, trunk_yaw), feet, yaw, arms)
     q_nominal = nominal_joint_pos(p.knee_bend, float(np.mean(pitch)))
     meta = {"gait": "pump", "profile": str(p.profile.plateaus), "seed": str(var.seed)}
-    return _solve(targets, q_nominal, p.fps, "synth:pump-session", meta, settings=SESSION_IK)
+    return _solve(targets, q_nominal, p.fps, "synth:pump-session", meta, settings=SESSION_IK, foot_weight=SESSION_FOOT_WEIGHT)
 
 
 def _arm_targets(noise, var: Variation, swing: np.ndarray, *, symmetric: bool) -> dict[str, np.ndarray]:
@@ -294,6 +298,8 @@ class PushSessionParams:
     """Cap of the push-back as a fraction of the cycle's slowest speed × push time / 1.5 (rolls forward)."""
     toe_out: tuple[tuple[float, float], ...] = ((0.0, 0.42), (1.2, 0.40), (1.6, 0.35), (2.0, 0.30))
     """(speed, pushing skate yaw at lift-off [rad]); faster pushes turn out less (ankle-roll limits)."""
+    push_out_max: float = 0.095
+    """Largest sideways push [m]: the grounded skate is flat, so a wider push runs into the ankle-roll soft limit."""
     lift_height: float = 0.05
     """Wheel clearance at mid swing [m] (times the activity)."""
     knee_bend: float = 1.0
@@ -312,6 +318,21 @@ class PushSessionParams:
     """(speed, antiphase shoulder-pitch swing amplitude [rad])."""
     first_side: int = 0
     """Which skate glides first (0 left, 1 right); the right pushes first when 0."""
+
+
+def _swing_path(p0: np.ndarray, p1: np.ndarray, m0: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Quintic from ``p0`` with tangent ``m0`` (per unit s) and zero acceleration to rest at ``p1``, [T, D].
+
+    The push ends with zero acceleration (its cubic's ``p''(1) = 0``), so the skate leaves the ground on a
+    smooth path: a cubic swing would brake the lateral motion at once and turn the velocity's heading away
+    from the skate's while the wheels are still millimetres above the floor.
+    """
+    s = s[:, None]
+    return p0 + (p1 - p0) * _min_jerk(s) + m0 * (s - 6.0 * s**3 + 8.0 * s**4 - 3.0 * s**5)
+
+
+ROLLING_CLEARANCE = 0.005
+"""Wheel height [m] below which a lifting skate's yaw still follows its velocity (rolling constraint)."""
 
 
 def _bounded_walk(steps: np.ndarray, bound: float) -> np.ndarray:
@@ -351,7 +372,8 @@ def _push_foot(p: PushSessionParams, cycles: np.ndarray, v: np.ndarray, sign: fl
         push_back = min(float(_interp(np.array(v_k), p.push_back_max)) * scale,
                         p.push_back_ratio * v_k * t_push / 1.5)
         lift_off_speed = v_k - 1.5 * push_back / t_push
-        dy = np.tan(float(_interp(np.array(v_k), p.toe_out))) * lift_off_speed * t_push / 1.5 * scale
+        dy = min(np.tan(float(_interp(np.array(v_k), p.toe_out))) * lift_off_speed * t_push / 1.5,
+                 p.push_out_max) * scale
         j = k - first
         push_end[j] = glide[j] + np.array([-push_back, sign * dy])
         end_vel[j] = 1.5 * (push_end[j] - glide[j])  # per unit push phase s (synth.py)
@@ -367,18 +389,19 @@ def _push_foot(p: PushSessionParams, cycles: np.ndarray, v: np.ndarray, sign: fl
     t_swing_phase = 0.5 - t_push_phase
     s_swing = (tau[swinging] - 0.5 - t_push_phase) / t_swing_phase
     js = j[swinging]
-    pos[swinging] = _hermite(push_end[js], glide[js + 1], end_vel[js] * t_swing_phase / t_push_phase,
-                             np.zeros(2), s_swing)
+    pos[swinging] = _swing_path(push_end[js], glide[js + 1], end_vel[js] * t_swing_phase / t_push_phase, s_swing)
     z[swinging] = lift[js] * np.sin(np.pi * s_swing) ** 2
     vel = np.gradient(pos, 1.0 / fps, axis=0)
     u = v + vel[:, 0]
     yaw = np.arctan2(vel[:, 1], np.maximum(u, 1e-9))  # rolling constraint; u >= 0 by the push-back cap
     yaw[np.abs(vel[:, 1]) < 1e-9] = 0.0
-    # In the air the lift-off yaw fades to 0 by touchdown (min-jerk), per swing.
     lift_off_rows = np.nonzero(pushing[:-1] & swinging[1:])[0]
     lift_off_yaw = np.zeros(count)
     lift_off_yaw[j[lift_off_rows]] = yaw[lift_off_rows]
-    yaw[swinging] = lift_off_yaw[js] * (1.0 - _min_jerk(s_swing))
+    # Near the ground (the first millimetres of the lift) the skate still rolls along its velocity; above
+    # ``ROLLING_CLEARANCE`` the yaw is free and fades to 0 by touchdown.
+    near = (1.0 - _smoothstep(z[swinging] / ROLLING_CLEARANCE)) * _smoothstep(u[swinging] / 0.1)
+    yaw[swinging] = near * yaw[swinging] + (1.0 - near) * lift_off_yaw[js] * (1.0 - _min_jerk(s_swing))
     return np.concatenate([pos, (foot_z + z)[:, None]], axis=-1), yaw
 
 
@@ -424,7 +447,7 @@ def synthesize_push_session(params: PushSessionParams, *, skate: SkateParams | N
     targets = _Targets(trunk, _trunk_rotation(pitch, roll, trunk_yaw), feet, np.stack(yaws, axis=1), arms)
     q_nominal = nominal_joint_pos(p.knee_bend, float(np.mean(pitch)))
     meta = {"gait": "push", "profile": str(p.profile.plateaus), "seed": str(var.seed)}
-    return _solve(targets, q_nominal, p.fps, "synth:push-session", meta, settings=SESSION_IK)
+    return _solve(targets, q_nominal, p.fps, "synth:push-session", meta, settings=SESSION_IK, foot_weight=SESSION_FOOT_WEIGHT)
 
 
 MIRROR_SIGN = {name: (1.0 if "Pitch" in name else -1.0) for name in t1.JOINT_NAMES}

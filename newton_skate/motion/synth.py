@@ -216,7 +216,8 @@ def _push_targets(p: PushGlideParams, time: np.ndarray, foot_z: float, height: f
 
 
 def _solve(targets: _Targets, q_nominal: np.ndarray, fps: float, source: str, meta: dict[str, str], *,
-           settings: IKSettings | None = None) -> MotionClip:
+           settings: IKSettings | None = None, foot_weight: float = 1.0) -> MotionClip:
+    """Solve the targets by IK; ``foot_weight`` > 1 lets the trunk, not the skates, give way when they conflict."""
     num = targets.trunk_pos.shape[0]
     q = np.repeat(q_nominal[None], num, axis=0)
     for name, values in targets.arm_joints.items():
@@ -224,7 +225,8 @@ def _solve(targets: _Targets, q_nominal: np.ndarray, fps: float, source: str, me
     tasks = [PoseTask("Trunk", targets.trunk_pos, targets.trunk_rot, position_weight=1.0, rotation_weight=1.0)]
     for k, foot in enumerate(t1.FOOT_LINKS):
         rot = Rotation.from_euler("z", targets.foot_yaw[:, k, None]).as_matrix()
-        tasks.append(PoseTask(foot, targets.foot_pos[:, k], rot, position_weight=1.0, rotation_weight=0.3))
+        tasks.append(PoseTask(foot, targets.foot_pos[:, k], rot, position_weight=foot_weight,
+                              rotation_weight=0.3 * foot_weight))
     result = solve_ik(tasks, targets.trunk_pos, Rotation.from_matrix(targets.trunk_rot).as_quat(), q,
                       settings=settings or IKSettings())
     meta = {**meta, "ik_max_position_error_m": f"{result.max_position_error:.2e}",

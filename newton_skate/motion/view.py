@@ -1,8 +1,8 @@
 """Replay a clip on the T1 in rerun (headless: writes an ``.rrd``).
 
 Links are drawn as line strips from each link to its parent and the trunk and feet as boxes, all from the
-NumPy FK; wheels and AMP key points as points; scalar plots show the foot separation and the skate yaws
-(relative to the trunk heading) and the lowest wheel height per skate.
+NumPy FK; wheels and AMP key points as points; scalar plots show the forward speed (heading frame), the foot
+separation, the skate yaws (relative to the trunk heading) and the lowest wheel height per skate.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from newton_skate.motion.clip import MotionClip
+from newton_skate.motion.dataset import forward_speed
 from newton_skate.motion.kinematics import foot_separation_and_yaw, forward_kinematics, kinematic_tree
 from newton_skate.robot import t1
 from newton_skate.robot.skate import SkateParams
@@ -37,17 +38,25 @@ def load_any_clip(path: str | Path, *, segment: int | None = None) -> MotionClip
     return load_motion(path)
 
 
-def record_clip(clip: MotionClip, rrd_path: str | Path, *, max_seconds: float | None = None) -> Path:
-    """Write a rerun recording of ``clip`` (at most ``max_seconds``) to ``rrd_path``; return the path."""
+def record_clip(clip: MotionClip, rrd_path: str | Path, *, max_seconds: float | None = None,
+                stride: int = 1) -> Path:
+    """Write a rerun recording of ``clip`` (at most ``max_seconds``, every ``stride``-th frame) to ``rrd_path``."""
     import rerun as rr
 
+    if stride < 1:
+        raise ValueError(f"stride must be a positive integer, got {stride}")
     if max_seconds is not None:
         clip = clip.slice(0, min(clip.num_frames, int(round(max_seconds * clip.fps)) + 1))
+    if stride > 1:  # a smaller file: the replay keeps real time, at fps / stride
+        clip = MotionClip(clip.fps / stride, clip.root_pos[::stride], clip.root_quat_xyzw[::stride],
+                          clip.joint_pos[::stride], source=clip.source, meta=dict(clip.meta))
     rrd_path = Path(rrd_path)
     rrd_path.parent.mkdir(parents=True, exist_ok=True)
     skate = SkateParams()
     state = forward_kinematics(clip.root_pos, clip.root_quat_xyzw, clip.joint_pos, skate=skate)
     separation, yaw = foot_separation_and_yaw(state)
+    root_vel = np.gradient(clip.root_pos, 1.0 / clip.fps, axis=0) if clip.num_frames > 1 else np.zeros((1, 3))
+    speed = forward_speed(clip.root_quat_xyzw, root_vel)
     quats = state.link_quat_xyzw
     tree = kinematic_tree()
     boxes = [(name, prim) for name in (t1.ROOT_LINK, *t1.FOOT_LINKS) for prim in t1.link(name).collisions]
@@ -76,6 +85,7 @@ def record_clip(clip: MotionClip, rrd_path: str | Path, *, max_seconds: float | 
         rec.log("world/wheels", rr.Points3D(state.wheel_centers[frame], radii=skate.wheel_radius,
                                             colors=[[60, 200, 90]] * 4 + [[220, 70, 70]] * 4))
         rec.log("world/key_points", rr.Points3D(state.key_points[frame], radii=0.02, colors=[[250, 250, 60]]))
+        rec.log("plots/forward_speed_m_s", rr.Scalars([speed[frame]]))
         rec.log("plots/foot_separation_m", rr.Scalars([separation[frame]]))
         rec.log("plots/yaw_left_deg", rr.Scalars([np.degrees(yaw[frame, 0])]))
         rec.log("plots/yaw_right_deg", rr.Scalars([np.degrees(yaw[frame, 1])]))
