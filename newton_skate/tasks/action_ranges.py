@@ -59,19 +59,42 @@ def action_ranges_from_dataset(
     return tuple(ranges)
 
 
+def write_ranges_into_config(gait: str, ranges: tuple[float, ...]) -> Path:
+    """Rewrite the ``<GAIT>_ACTION_RANGES`` tuple in ``newton_skate/tasks/<gait>_glide.py``; return the file."""
+    import re
+
+    path = Path(__file__).with_name(f"{gait}_glide.py")
+    text = path.read_text(encoding="utf-8")
+    v = [repr(float(x)) for x in ranges]
+    body = (
+        "(\n    " + ", ".join(v[:8]) + ",  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right\n    "
+        + v[8] + ",  # waist\n    " + ", ".join(v[9:15]) + ",  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll\n    "
+        + ", ".join(v[15:21]) + ",  # right leg\n)"
+    )
+    pattern = re.compile(r"(" + gait.upper() + r"_ACTION_RANGES: tuple\[float, \.\.\.\] = )\(\n.*?\n\)", re.S)
+    new, count = pattern.subn(lambda m: m.group(1) + body, text)
+    if count != 1:
+        raise ValueError(f"{path}: no {gait.upper()}_ACTION_RANGES tuple to rewrite")
+    path.write_text(new, encoding="utf-8")
+    return path
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Print the ranges of a gait's shipped dataset as a Python tuple (to paste into its config)."""
+    """Print the ranges of a gait's shipped dataset (``--write``: store them in the gait's config)."""
     from newton_skate import REPO_ROOT
     from newton_skate.tasks import GAITS
 
     parser = argparse.ArgumentParser(prog="python -m newton_skate.tasks.action_ranges", description=__doc__.split("\n")[0])
     parser.add_argument("--gait", choices=sorted(GAITS), required=True)
+    parser.add_argument("--write", action="store_true", help="store the ranges in newton_skate/tasks/<gait>_glide.py")
     args = parser.parse_args(argv)
     cfg = GAITS[args.gait]()
     ranges = action_ranges_from_dataset(REPO_ROOT / cfg.amp.motion_file)
     for name, value in zip(t1.CONTROLLED_JOINTS, ranges, strict=True):
         print(f"{name:22s} {value:.2f}")
     print(repr(ranges))
+    if args.write:
+        print(f"wrote {write_ranges_into_config(args.gait, ranges)}")
 
 
 if __name__ == "__main__":

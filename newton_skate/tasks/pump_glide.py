@@ -22,8 +22,8 @@ from newton_skate.tasks.common import (
 PUMP_ACTION_RANGES: tuple[float, ...] = (
     0.25, 0.1, 0.1, 0.1, 0.25, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
     0.1,  # waist
-    0.45, 0.4, 0.45, 0.35, 0.2, 0.25,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
-    0.45, 0.4, 0.45, 0.35, 0.2, 0.25,  # right leg
+    0.45, 0.35, 0.45, 0.35, 0.25, 0.25,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
+    0.45, 0.35, 0.45, 0.35, 0.25, 0.25,  # right leg
 )
 """Action range per controlled joint (t1.CONTROLLED_JOINTS order) [rad per unit action]: the largest deviation
 of the pump reference motion from the default crouch (the larger of each left/right pair), rounded up

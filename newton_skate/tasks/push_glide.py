@@ -24,8 +24,8 @@ from newton_skate.tasks.common import (
 PUSH_ACTION_RANGES: tuple[float, ...] = (
     0.6, 0.1, 0.1, 0.1, 0.6, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
     0.1,  # waist
-    0.6, 0.5, 0.35, 0.6, 0.4, 0.4,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
-    0.6, 0.5, 0.35, 0.6, 0.4, 0.4,  # right leg
+    0.6, 0.5, 0.35, 0.6, 0.45, 0.4,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
+    0.6, 0.5, 0.35, 0.6, 0.45, 0.4,  # right leg
 )
 """Action range per controlled joint (t1.CONTROLLED_JOINTS order) [rad per unit action]: the largest deviation
 of the push reference motion from the default crouch (the larger of each left/right pair), rounded up
