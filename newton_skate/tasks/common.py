@@ -1,7 +1,8 @@
 """Config blocks shared by both gaits (STYLE.md §2: kw_only dataclasses, one docstring per field).
 
-Values marked "our choice" are not in the paper (its reward-weight table is not available to us; the paper
-names the keys, the AMP weights and the curricula). docs/rewards.md gives the reward weights and their status.
+Values marked "our choice" are not in the paper. The paper gives the reward keys and weights (its Table
+"Task reward weights", copied into each gait's config), the AMP constants and mixing weights, the curricula and
+the command ranges; docs/rewards.md says which reward parameters (σ's, thresholds, formulas) are ours.
 """
 
 from __future__ import annotations
