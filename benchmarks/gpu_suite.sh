@@ -91,7 +91,7 @@ while [ $i -lt ${#parts[@]} ]; do
                --other-worlds-wheel-models slices:9 --env-steps 100 --warmup 10 --stats-steps 5
                --train-iterations 3 --train-warmup 1 --max-minutes 5.1 --variants-max-minutes 1.0)
       fi
-      run 365 python3 -m benchmarks.throughput "${dev[@]}" "${sizes[@]}" --ceiling --variants "${variants[@]}" \
+      run 365 python3 -m benchmarks.throughput ${dev[@]+"${dev[@]}"} "${sizes[@]}" --ceiling --variants "${variants[@]}" \
         --tag "$tag" --out-dir "$out"
       rc=$?
       # redraw figure and tables from whatever rows were written (also after a timeout)
@@ -101,12 +101,12 @@ while [ $i -lt ${#parts[@]} ]; do
       run 35 python3 -m pytest -q -p no:cacheprovider tests/env/test_cuda_graph.py; rc=$? ;;
     soak)
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 4096 --steps 20000 --max-minutes 0.2 --sync-every 100); fi
-      run 55 python3 -m benchmarks.soak "${dev[@]}" "${sizes[@]}" --tag "$tag" --out-dir "$out"; rc=$? ;;
+      run 55 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --tag "$tag" --out-dir "$out"; rc=$? ;;
     profile)
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 2 --warmup 1); else sizes=(--worlds 4096 --steps 50 --warmup 10); fi
-      run 240 python3 -m benchmarks.step_profile "${dev[@]}" "${sizes[@]}" --tag "$tag" --out-dir "$out"; rc=$? ;;
+      run 240 python3 -m benchmarks.step_profile ${dev[@]+"${dev[@]}"} "${sizes[@]}" --tag "$tag" --out-dir "$out"; rc=$? ;;
     mixed)
-      run 240 python3 -m benchmarks.throughput "${dev[@]}" --worlds 4096 --wheel-models slices:9 --env-steps 20 \
+      run 240 python3 -m benchmarks.throughput ${dev[@]+"${dev[@]}"} --worlds 4096 --wheel-models slices:9 --env-steps 20 \
         --warmup 5 --stats-steps 0 --train-iterations 3 --train-warmup 1 --mixed-precision --tag "${tag}_mixed" \
         --out-dir "$out"; rc=$? ;;
     train)
