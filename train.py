@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import os
 
@@ -24,15 +25,17 @@ def main(argv: list[str]) -> None:
     check_train_args(args)
     training.discriminator_overrides(args)  # --disc-* flags: one-line errors before anything is built
     device, _, _ = training.resolve_device(args)
-    if device == "cpu" and int(os.environ.get("RANK", "0")) == 0 and (args.num_envs is None
-                                                                       or args.max_iterations is None):
+    rank0 = int(os.environ.get("RANK", "0")) == 0
+    if device == "cpu" and rank0 and (args.num_envs is None or args.max_iterations is None):
         say(f"CPU run: {args.num_envs or training.CPU_DEFAULT_ENVS} envs x "
             f"{args.max_iterations or training.CPU_DEFAULT_ITERATIONS} iterations (CPU defaults: "
             f"{training.CPU_DEFAULT_ENVS} envs, {training.CPU_DEFAULT_ITERATIONS} iterations, a smoke-size run; "
             "rsl-rl prints an ETA after every iteration). The paper's size is --num-envs 4096 --max-iterations "
             "30000, on a GPU.")
     args.run_name = args.run_name or datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    with remove_on_failure(args.log_root / args.gait / args.run_name, keep="model_*.pt"):
+    run_dir = args.log_root / args.gait / args.run_name
+    # rank 0 owns the run folder (the other ranks write nothing)
+    with remove_on_failure(run_dir, keep="model_*.pt") if rank0 else contextlib.nullcontext():
         training.run_train(args)
 
 
