@@ -16,12 +16,14 @@
 #                        (8 files come back at most: 2 gaits x 2 files leave 4 parts = 64 MiB)
 #     --trials N         hand-over evaluation trials per command, 16
 #     --seed S           training seed, 42
+#     --fresh            start new relays even where policies/<gait> holds one (a state this code cannot resume,
+#                        e.g. after an action-scale change, starts a new relay anyway, with a warning)
 #     -- ARGS            everything after -- goes to train.py (e.g. -- --mixed-precision)
 # Unpack here with: tar -xf <files_at>/relay_pump.tar  (repo root: writes policies/pump/ and logs/relay/...).
 set -uo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"; cd "$repo"
 minutes=5; mode=parallel; envs=4096; out="${OUT:-gpu_out}"; pack=tar; cache=.warp_cache; parts=.warp_cache_parts
-pack_cache=0; trials=16; seed=42; gaits=(); extra=()
+pack_cache=0; trials=16; seed=42; fresh=0; gaits=(); extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --minutes) minutes="$2"; shift 2 ;;
@@ -34,6 +36,7 @@ while [ $# -gt 0 ]; do
     --pack-cache) pack_cache=1; shift ;;
     --trials) trials="$2"; shift 2 ;;
     --seed) seed="$2"; shift 2 ;;
+    --fresh) fresh=1; shift ;;
     --) shift; extra=("$@"); break ;;
     pump|push) gaits+=("$1"); shift ;;
     *) echo "gpu_relay.sh: unknown argument '$1' (gaits: pump push; options: see the header)" >&2; exit 2 ;;
@@ -66,8 +69,16 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader 2>/dev/null || tr
 
 # 3. train + hand over, per gait
 run_gait() {
-  local gait="$1" run="relay_$1_$(date -u +%Y%m%d_%H%M%S)" resume=()
-  [ -f "policies/$gait/state.pt" ] && resume=(--resume "policies/$gait")
+  local gait="$1" run="relay_$1_$(date -u +%Y%m%d_%H%M%S)" resume=() t0; t0=$(date +%s)
+  if [ -f "policies/$gait/state.pt" ]; then
+    if [ "$fresh" = 1 ]; then
+      stamp "$gait: --fresh: starting a new relay (progress.csv keeps the old rows)"; rm -f "policies/$gait"/*.pt
+    elif python3 -m newton_skate.relay check "policies/$gait" --gait "$gait"; then
+      resume=(--resume "policies/$gait")
+    else  # this code cannot continue it (layout changed): train anyway, as a new relay
+      stamp "$gait: the relay state does not fit this code: starting a new relay"; rm -f "policies/$gait"/*.pt
+    fi
+  fi
   timeout $(( ${minutes%.*} * 60 + 420 )) python3 train.py --gait "$gait" --num-envs "$envs" --seed "$seed" \
     --max-iterations 1000000 --max-minutes "$minutes" --save-interval 50 --run-name "$run" --log-root /tmp/relay_runs \
     --handover "policies/$gait" --handover-trials "$trials" "${resume[@]}" "${extra[@]}" > "$out/train_$gait.log" 2>&1
@@ -76,7 +87,7 @@ run_gait() {
      && ! grep -q "hand-over $gait" "$out/train_$gait.log"; then
     echo "[gpu_relay] train.py rc $rc: handing the saved checkpoint over separately" >> "$out/train_$gait.log"
     python3 -m newton_skate.relay handover --run "/tmp/relay_runs/$gait/$run" --out "policies/$gait" \
-      --trials "$trials" >> "$out/train_$gait.log" 2>&1
+      --trials "$trials" --gpu-minutes "$(python3 -c "print(($(date +%s) - $t0) / 60)")" >> "$out/train_$gait.log" 2>&1
     rc=$?
   fi
   copy_back "$gait" "$run"  # right away: a command stopped at its limit still returns what is in $OUT

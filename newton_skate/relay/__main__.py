@@ -47,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     u = sub.add_parser("unpack-cache", help="extract packed Warp kernel cache parts")
     u.add_argument("parts_dir", type=Path)
     u.add_argument("cache_dir", type=Path)
+    c = sub.add_parser("check", help="exit 0 if a relay state can be resumed by this code, 3 if its layout differs")
+    c.add_argument("path", type=Path)
+    c.add_argument("--gait", choices=("pump", "push"), required=True)
     a = sub.add_parser("apply", help="unpack what benchmarks/gpu_relay.sh returned into this checkout")
     a.add_argument("files_at", type=Path, help="the folder the GPU command's $OUT files came back to")
     a.add_argument("--repo", type=Path, default=Path("."), help="checkout root (default: .)")
@@ -104,12 +107,36 @@ def _run(args) -> int:
         total = sum(p.stat().st_size for p in parts)
         print(f"packed {args.cache_dir} into {len(parts)} part(s), {total / 2**20:.1f} MiB: "
               + " ".join(p.name for p in parts))
+    elif args.command == "check":
+        return check_compatible(args.path, args.gait)
     elif args.command == "apply":
         apply_results(args.files_at, args.repo)
     elif args.command == "unpack-cache":
         from newton_skate.relay.warp_cache import unpack
 
         print(f"extracted {unpack(args.parts_dir, args.cache_dir)} files into {args.cache_dir}")
+    return 0
+
+
+def check_compatible(path: Path, gait: str) -> int:
+    """0 if the relay state at ``path`` fits this code's ``gait`` config (gait, observation/action layout), else 3
+    with a one-line reason (no env is built: the layout signature needs only the config)."""
+    import types
+
+    from newton_skate.env.contract import layout_signature
+    from newton_skate.relay.state import read_state
+    from newton_skate.tasks import GAITS
+
+    state = read_state(path)
+    if state["gait"] != gait:
+        print(f"incompatible: {path} holds gait {state['gait']!r}, not {gait!r}")
+        return 3
+    current = layout_signature(types.SimpleNamespace(cfg=GAITS[gait]()))
+    if state["layout_signature"] != current:
+        print(f"incompatible: {path} has observation/action layout {state['layout_signature']}, this code's {gait} "
+              f"config has {current} (history length, terms, joints or action scales changed)")
+        return 3
+    print(f"compatible: {path} ({gait}, iteration {state['iteration']}, hand-over {state['relay'].get('hand_overs')})")
     return 0
 
 

@@ -173,7 +173,10 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
     # the chunk must continue the relay that is in out_dir (or start one in an empty folder)
     check_can_hand_over(out_dir, resumed, force)
 
-    iterations = read_iterations(run_dir)
+    # read (and check) the checkpoint before the evaluation spends time on it; the relay totals come at the end
+    state, optimizers = state_from_checkpoint(checkpoint, contract=contract, config=config.get("learner"), relay={})
+    # only the iterations the checkpoint contains (a crashed chunk may have logged a few past its last save)
+    iterations = [it for it in read_iterations(run_dir) if it.get("iteration", -1) < state["iteration"]]
     device = device or config.get("device") or "cpu"
     evaluation = None
     if evaluate:
@@ -181,6 +184,14 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
 
         evaluation = handover_evaluation(gait, checkpoint, device=device, trials=trials, time_scale=time_scale,
                                          wheel_model=contract["wheel_model"])
+
+    engine = evaluation["engine"] if evaluation is not None else None
+    if engine is None or engine.runner is None:  # no evaluation: a one-world env only to load the policy
+        from newton_skate.eval.newton_engine import NewtonEngine
+
+        engine = NewtonEngine(gait, checkpoint=checkpoint, wheel_model=contract["wheel_model"], device=device,
+                              record_dir=None, progress=False)
+        engine.load_policy(engine.make_env(1, 1.0))
 
     chunk_env_steps = int(sum(it.get("env_steps", 0) for it in iterations))
     if gpu_minutes is None:
@@ -195,19 +206,11 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
         "last_checkpoint": checkpoint.name,
         "date_utc": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
-    state, optimizers = state_from_checkpoint(checkpoint, contract=contract, config=config.get("learner"),
-                                              relay=relay)
+    state["relay"] = relay
     write_state(out_dir, state, optimizers if with_optimizer else None)
 
     from newton_skate.amp.export import check_onnx_matches_torch, export_policy
 
-    engine = evaluation["engine"] if evaluation is not None else None
-    if engine is None or engine.runner is None:
-        from newton_skate.eval.newton_engine import NewtonEngine
-
-        engine = NewtonEngine(gait, checkpoint=out_dir, wheel_model=contract["wheel_model"], device=device,
-                              record_dir=None, progress=False)
-        engine.load_policy(engine.make_env(1, 1.0))
     exported = export_policy(engine.runner, out_dir, contract)
     onnx_error = check_onnx_matches_torch(exported.onnx_path, engine.runner)
 
@@ -278,7 +281,7 @@ def check_can_hand_over(out_dir: str | Path, resumed: dict | None, force: bool =
         raise RelayStateError(
             f"{out_dir} holds relay {existing.get('id')} (hand-over {existing.get('hand_overs')}); this run "
             f"{'starts fresh' if previous is None else 'continues relay ' + str(previous.get('id'))}: pass "
-            f"--resume {out_dir} to continue it, or hand over to an empty folder"
+            f"--resume {out_dir} to continue it, hand over to an empty folder, or replace it (relay handover --force)"
         )
 
 

@@ -121,3 +121,25 @@ def test_apply_unpacks_gpu_results(tmp_path, capsys):
     assert relay_main(["apply", str(files_at), "--repo", str(repo)]) == 2
     assert "unexpected paths" in capsys.readouterr().err
     assert not (repo / "newton_skate").exists()
+
+
+def test_check_tells_whether_this_code_can_resume_a_state(tmp_path, capsys):
+    import types
+
+    from newton_skate.env.contract import layout_signature
+    from newton_skate.relay.state import build_state, write_state
+    from newton_skate.tasks import GAITS
+
+    def state(signature: str) -> dict:
+        contract = {"gait": "pump", "wheel_model": "slices:9", "layout_signature": signature}
+        return build_state(actor={}, critic={}, discriminator={}, iteration=3, sim_step_counter=72,
+                           learning_rate=1e-4, contract=contract, config=None, relay={"hand_overs": 1})
+
+    current = layout_signature(types.SimpleNamespace(cfg=GAITS["pump"]()))
+    write_state(tmp_path / "ok", state(current))
+    write_state(tmp_path / "old", state("0123456789abcdef"))
+    assert relay_main(["check", str(tmp_path / "ok"), "--gait", "pump"]) == 0
+    assert relay_main(["check", str(tmp_path / "ok"), "--gait", "push"]) == 3
+    assert relay_main(["check", str(tmp_path / "old"), "--gait", "pump"]) == 3
+    assert "action scales changed" in capsys.readouterr().out
+    assert relay_main(["check", str(tmp_path / "none"), "--gait", "pump"]) == 2
