@@ -1,7 +1,7 @@
 """Train a roller-skating policy with AMP-PPO: ``python train.py --gait pump|push [options]``.
 
 ``--help`` lists every option (newton_skate/amp/training.py). On a CPU the default is a small run (64 envs,
-50 iterations); the full run is ``--num-envs 4096`` (the GPU default) and 30000 iterations. Multi-GPU:
+10 iterations); the full run is ``--num-envs 4096`` (the GPU default) and 30000 iterations. Multi-GPU:
 ``torchrun --nproc_per_node=N train.py --gait pump --distributed``.
 """
 

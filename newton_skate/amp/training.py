@@ -28,7 +28,8 @@ from newton_skate.robot.skate import WheelModel
 
 GPU_DEFAULT_ENVS = 4096
 CPU_DEFAULT_ENVS = 64
-CPU_DEFAULT_ITERATIONS = 50
+CPU_DEFAULT_ITERATIONS = 10
+"""A smoke-size CPU run (~20-40 s of CPU per 64-env iteration, 2026-12-15); the paper's run needs a GPU."""
 PROCESS_START = time.time()
 """Roughly when this process started (this module is imported first by train.py): the chunk's wall clock."""
 
@@ -42,7 +43,7 @@ class TrainArgs:
     num_envs: int | None = None
     """Parallel worlds (>= 1); default 4096 on a GPU, 64 on CPU."""
     max_iterations: int | None = None
-    """Learning iterations (>= 1); default: the learner config's (30000) on a GPU, 50 on CPU."""
+    """Learning iterations (>= 1); default: the learner config's (30000) on a GPU, 10 on CPU."""
     wheel_model: str = "slices:9"
     """Wheel collision model: slices:1, slices:3, slices:9, slices:15 (the asset's slice counts), sphere, barrel or
     mesh."""
