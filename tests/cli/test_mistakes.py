@@ -62,6 +62,8 @@ def inputs(tmp_path_factory) -> dict[str, Path]:
         "root": root, "corrupt": corrupt, "truncated": truncated, "push_run": push_run, "empty": empty,
         "missing": root / "no_such_model.pt",
         "wrong_joint": _clip(root / "wrong_joint.npz", rename={"Waist": "Waist_Yaw"}),
+        "missing_joint": _clip(root / "missing_joint.npz", drop=("Waist",)),
+        "built": root / "built" / "pump_glide.npz",
         "push_dataset": MOTION_DIR / "push_glide.npz",
         "out": root / "out",  # every command writes under here; it must stay absent
     }
@@ -103,6 +105,9 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
         "motion build wrong joint name": ("newton_skate.motion", ["build", "--gait", "pump", "--source",
                                                                   str(p["wrong_joint"]), "--out", f"{out}/m.npz"],
                                           "unknown joint(s) ['Waist_Yaw']"),
+        "motion build missing joint": ("newton_skate.motion", ["build", "--gait", "pump", "--source",
+                                                               str(p["missing_joint"]), "--out", f"{out}/m.npz"],
+                                        "pass --fill-missing NAME"),
         "motion build missing source": ("newton_skate.motion", ["build", "--gait", "pump", "--source",
                                                                 f"{out}/clip.pkl"], "does not exist"),
         "analysis unknown wheel model": ("newton_skate.analysis", ["wheel", "--models", "sphere", "wobble"],
@@ -129,10 +134,16 @@ HELP_CASES: dict[str, tuple[str, list[str], str]] = {
 """Help of every command: usage shows how it is run (not an absolute path to __main__.py)."""
 
 
+def _fill_missing_case(p: dict[str, Path]) -> tuple[str, list[str], str]:
+    """The clip that lacks a joint becomes a dataset once the error message's advice is followed."""
+    return ("newton_skate.motion", ["build", "--gait", "pump", "--source", str(p["missing_joint"]), "--fill-missing",
+                                    "Waist", "--out", str(p["built"])], "wrote ")
+
+
 @pytest.fixture(scope="module")
 def results(inputs, tmp_path_factory) -> dict[str, dict]:
     """Run every case once (one interpreter) and return the driver's results by case name."""
-    cases = {**_cases(inputs), **HELP_CASES}
+    cases = {**_cases(inputs), **HELP_CASES, "motion build fill-missing": _fill_missing_case(inputs)}
     spec = tmp_path_factory.mktemp("cases") / "cases.json"
     spec.write_text(json.dumps([{"run": run, "args": args} for run, args, _ in cases.values()]))
     done = subprocess.run([sys.executable, str(DRIVER), str(spec)], capture_output=True, text=True, cwd=REPO_ROOT,
@@ -182,3 +193,14 @@ def test_a_real_process_prints_one_line_and_verbose_shows_the_traceback():
     verbose = subprocess.run([*command, "--verbose"], capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
     assert verbose.returncode != 0
     assert "Traceback (most recent call last)" in verbose.stderr and "CliError" in verbose.stderr
+
+
+def test_motion_build_fills_missing_joints_when_asked(inputs, results):
+    result = results["motion build fill-missing"]
+    assert result["code"] == 0 and result["traceback"] is None, result["stderr"][-2000:]
+    from newton_skate.motion.dataset import MotionDataset
+
+    dataset = MotionDataset(inputs["built"])
+    waist = t1.JOINT_NAMES.index("Waist")
+    assert torch.allclose(dataset.states["joint_pos"][:, waist], torch.tensor(t1.default_joint_pos()["Waist"],
+                                                                             dtype=dataset.states["joint_pos"].dtype))
