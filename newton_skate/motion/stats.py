@@ -11,13 +11,14 @@ and ``docs/figures/motion_speed_<gait>.png``:
 - **Separability**: a small MLP classifier (300 → 128 → 128 → 1, ELU, inputs z-scored with the training
   statistics, Adam, binary cross-entropy) is trained on windows of two sets and scored on held-out windows
   (accuracy and ROC AUC; 0.5 is chance). *Self*: the dataset's frames are cut into 1 s blocks, each block is
-  given to half A or half B at random, and the blocks are scored in 4 folds (each block held out once, the
-  classifier trained on the other three folds); a dataset without trivially identifiable stretches stays
-  near chance. *Crouch*: the dataset against
+  given to half A or half B at random (4 independent halvings, mean ± std reported), and the blocks are
+  scored in 4 folds (each block held out once, the
+  classifier trained on the other folds minus the held-out blocks' neighbours); a dataset without trivially
+  identifiable stretches stays near chance. *Crouch*: the dataset against
   windows of a zero-action ``SkateEnv`` rollout from the default crouch (``crouch_windows``), which must be
   clearly separable (a policy that stands still in the default pose should not look like the reference).
 
-Our choices (the paper reports none of this): 2 s blocks, classifier size, 1000 Adam steps at lr 1e-3,
+Our choices (the paper reports none of this): 2 s blocks, classifier size, 600 Adam steps at lr 1e-3,
 batch 256 (balanced), 25 % held out in the crouch probe, a rollout of 16 worlds × 150 steps with the first 5 steps of each world dropped (the window is
 still filling).
 """
@@ -80,13 +81,15 @@ class ProbeSettings:
     """Separability probe (module docstring)."""
 
     hidden: int = 128
-    steps: int = 1000
+    steps: int = 600
     batch: int = 256
     lr: float = 1e-3
     block_frames: int = 100
     """Frames per block of the self split (2 s)."""
     folds: int = 4
     """Self split: every block is held out once, in one of this many folds."""
+    repeats: int = 4
+    """Self split: random halvings averaged (one halving's AUC varies by about ±0.1 with ~40 blocks)."""
     test_fraction: float = 0.25
     """Crouch probe: held-out fraction of each set."""
     seed: int = 0
@@ -134,25 +137,42 @@ def separation_scores(score_a: np.ndarray, score_b: np.ndarray) -> dict[str, flo
     return {"accuracy": float(accuracy), "auc": float(auc), "test_windows": [len(score_a), len(score_b)]}
 
 
-def self_separability(windows: np.ndarray, window_end: np.ndarray, segment_ids: np.ndarray,
-                      s: ProbeSettings) -> dict[str, float]:
-    """Half against half of one dataset, split by random blocks, scored by k-fold over blocks (module docstring)."""
-    rng = np.random.default_rng(s.seed)
+def _self_split_scores(windows: np.ndarray, window_end: np.ndarray, segment_ids: np.ndarray,
+                       s: ProbeSettings, seed: int) -> dict[str, float]:
+    """One random half/half assignment of the blocks, scored by k-fold over blocks."""
+    rng = np.random.default_rng(seed)
     segment = segment_ids[window_end]
     first_frame = {g: int(np.nonzero(segment_ids == g)[0][0]) for g in np.unique(segment_ids)}
     block = segment.astype(np.int64) * 100_000 + (window_end - np.array([first_frame[g] for g in segment])) \
         // s.block_frames
     blocks, block_of_window = np.unique(block, return_inverse=True)
     in_a = (rng.random(len(blocks)) < 0.5)[block_of_window]
-    fold = rng.integers(0, s.folds, len(blocks))[block_of_window]
+    block_fold = rng.integers(0, s.folds, len(blocks))
+    fold = block_fold[block_of_window]
     scores_a, scores_b = [], []
     for f in range(s.folds):
         held = fold == f
-        logits = _train_and_score(windows[in_a & ~held], windows[~in_a & ~held], windows[held], s)
+        # Buffer: blocks next to a held-out block (same segment) are not trained on either, so the classifier
+        # cannot score a held-out block by its neighbour's label (that drives the score *below* chance).
+        held_blocks = blocks[block_fold == f]
+        buffer = np.isin(block, np.concatenate([held_blocks - 1, held_blocks + 1])) & ~held
+        train = ~held & ~buffer
+        logits = _train_and_score(windows[in_a & train], windows[~in_a & train], windows[held], s)
         scores_a.append(logits[in_a[held]])
         scores_b.append(logits[~in_a[held]])
     return {**separation_scores(np.concatenate(scores_a), np.concatenate(scores_b)), "blocks": int(len(blocks)),
             "folds": s.folds}
+
+
+def self_separability(windows: np.ndarray, window_end: np.ndarray, segment_ids: np.ndarray,
+                      s: ProbeSettings) -> dict[str, float]:
+    """Half against half of one dataset (module docstring), mean and spread over ``s.repeats`` random halvings."""
+    runs = [_self_split_scores(windows, window_end, segment_ids, s, s.seed + k) for k in range(s.repeats)]
+    auc = np.array([r["auc"] for r in runs])
+    accuracy = np.array([r["accuracy"] for r in runs])
+    return {"accuracy": float(accuracy.mean()), "accuracy_std": float(accuracy.std()), "auc": float(auc.mean()),
+            "auc_std": float(auc.std()), "auc_runs": auc.round(4).tolist(), "test_windows": runs[0]["test_windows"],
+            "blocks": runs[0]["blocks"], "folds": s.folds, "repeats": s.repeats}
 
 
 def crouch_windows(gait: str, *, num_worlds: int = 16, steps: int = 150, seed: int = 0) -> np.ndarray:
@@ -256,7 +276,8 @@ def format_stats(report: dict) -> str:
                        ("crouch_separability", "dataset vs zero-action default-crouch rollout")):
         if key in report:
             r = report[key]
-            lines.append(f"- {label}: accuracy {r['accuracy']:.3f}, AUC {r['auc']:.3f} "
+            spread = f" ± {r['auc_std']:.3f} over {r['repeats']} random halvings" if "auc_std" in r else ""
+            lines.append(f"- {label}: accuracy {r['accuracy']:.3f}, AUC {r['auc']:.3f}{spread} "
                          f"(held-out windows {r['test_windows']})")
     lines += ["", "## AMP frame features (60 values, `kernels/amp.py` layout)", "",
               "| feature | mean | std |", "|---|---|---|"]

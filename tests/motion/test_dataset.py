@@ -95,3 +95,82 @@ def test_task_config_motion_files_load_from_any_working_directory(tmp_path, monk
     for gait, factory in GAITS.items():
         dataset = MotionDataset(factory().amp.motion_file)
         assert dataset.gait == gait and dataset.sample_amp_windows(4).shape == (4, 300)
+
+
+COVERAGE_GAP = {"pump": 0.1, "push": 0.2}
+"""Widest speed interval [m/s] of the command range that a shipped dataset may leave uncovered (issue 13)."""
+MAX_CHANGE_PER_FRAME = {"joint_pos": 0.15, "joint_vel": 4.0, "root_lin_vel_w": 0.05, "root_ang_vel_w": 0.2}
+"""Largest change between consecutive 50 Hz frames of one segment: 7.5 rad/s, 200 rad/s² (the processing's
+acceleration limit), 2.5 m/s², 10 rad/s²; a splice of two poses or speeds exceeds them."""
+
+
+def _largest_jump(data) -> dict[str, float]:
+    """Largest per-frame change of each state field within segments."""
+    same = data["segment_ids"][1:] == data["segment_ids"][:-1]
+    return {k: float(np.abs(np.diff(data[k], axis=0))[same].max()) for k in MAX_CHANGE_PER_FRAME}
+
+
+def test_forward_speed_is_the_heading_frame_velocity():
+    from newton_skate.motion.dataset import forward_speed
+
+    motion = _motion([6, 7], yaw=np.pi / 2, lin_vel=(0.3, 1.5, 0.0))  # facing +y: forward = world +y
+    np.testing.assert_allclose(forward_speed(motion.root_quat_xyzw, motion.root_lin_vel_w), 1.5, atol=1e-12)
+    tilted = Rotation.from_euler("ZY", [[np.pi, 0.3]]).as_quat()  # facing -x, pitched: forward = -v_x
+    np.testing.assert_allclose(forward_speed(tilted, np.array([[-0.7, 0.0, 0.2]])), 0.7, atol=1e-12)
+
+
+def test_dataset_exposes_frame_and_window_forward_speed(tmp_path):
+    from newton_skate.motion.dataset import save_dataset
+
+    motion = _motion([6, 7], yaw=0.0, lin_vel=(0.0, 0.0, 0.0))
+    motion.root_lin_vel_w[:, 0] = np.arange(13) * 0.1
+    dataset = MotionDataset(save_dataset(motion, tmp_path / "d.npz", gait="pump", report={}))
+    torch.testing.assert_close(dataset.frame_forward_speed, torch.arange(13, dtype=torch.float32) * 0.1)
+    torch.testing.assert_close(dataset.window_forward_speed, dataset.frame_forward_speed[dataset.window_end])
+    assert dataset.window_forward_speed.shape == (dataset.num_windows,)
+
+
+@pytest.mark.parametrize("gait", ["pump", "push"])
+def test_shipped_dataset_stands_and_covers_the_command_range(gait):
+    from newton_skate.motion.stats import largest_speed_gap
+    from newton_skate.tasks import GAITS
+
+    dataset = MotionDataset(default_dataset_path(gait))
+    speed = dataset.frame_forward_speed.numpy()
+    segments = dataset.segment_ids.numpy()
+    high = GAITS[gait]().commands.lin_vel_x[1]
+    gap, where = largest_speed_gap(speed, 0.0, high)
+    assert gap <= COVERAGE_GAP[gait], f"{gait}: no frame between {where:.2f} and {where + gap:.2f} m/s"
+    assert (np.abs(speed) < 0.02).mean() > 0.1, "standing frames are missing"
+    assert (np.abs(dataset.window_forward_speed.numpy()) < 0.02).sum() > 100, "no standing windows for RSI"
+    for g in np.unique(segments):  # every segment starts from rest and stops
+        rows = np.nonzero(segments == g)[0]
+        assert np.abs(speed[rows[:10]]).max() < 0.03 and np.abs(speed[rows[-10:]]).max() < 0.03
+
+
+@pytest.mark.parametrize("gait", ["pump", "push"])
+def test_shipped_dataset_has_no_pose_or_velocity_jumps(gait):
+    with np.load(default_dataset_path(gait)) as data:
+        data = {k: data[k] for k in ("segment_ids", *MAX_CHANGE_PER_FRAME)}
+    jumps = _largest_jump(data)
+    for key, limit in MAX_CHANGE_PER_FRAME.items():
+        assert jumps[key] <= limit, f"{gait} {key}: per-frame change {jumps[key]:.3g} > {limit}"
+    # The check sees a splice: the last frames of one session glued to the cruise of another.
+    rows = np.nonzero(data["segment_ids"] == 0)[0]
+    cruise = rows[len(rows) // 2]
+    spliced = {k: np.concatenate([v[rows[-3:]], v[cruise : cruise + 3]]) for k, v in data.items()}
+    spliced["segment_ids"][:] = 0
+    jumped = _largest_jump(spliced)
+    assert any(jumped[k] > limit for k, limit in MAX_CHANGE_PER_FRAME.items())
+
+
+def test_push_dataset_ships_left_right_mirrored_sessions():
+    with np.load(default_dataset_path("push")) as data:
+        segments, root_pos, joint_pos = data["segment_ids"], data["root_pos"], data["joint_pos"]
+    count = int(segments.max()) + 1
+    assert count % 2 == 0
+    left_roll, right_roll = t1.JOINT_NAMES.index("Left_Hip_Roll"), t1.JOINT_NAMES.index("Right_Hip_Roll")
+    for g in range(0, count, 2):
+        a, b = segments == g, segments == g + 1
+        np.testing.assert_allclose(root_pos[b] * [1, -1, 1], root_pos[a], atol=1e-5)
+        np.testing.assert_allclose(joint_pos[b, right_roll], -joint_pos[a, left_roll], atol=1e-5)
