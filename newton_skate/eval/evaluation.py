@@ -221,7 +221,7 @@ def _mujoco_engine(args: EvalArgs, plan: EvalPlan, newton, out_dir: Path):
     exported = export_policy(newton.runner, out_dir / "policy", newton.contract)
     t = GAITS[args.gait](evaluation=True).terminations
     spec = TerminationSpec(min_base_height=t.min_base_height, max_tilt=t.max_tilt,
-                           terminate_on_contact=t.terminate_on_contact)
+                           terminate_on_contact=t.terminate_on_contact, fall_contact_bodies=t.fall_contact_bodies)
     return MujocoEngine(exported.onnx_path, exported.contract_path, wheel_model=plan.wheel_model, terminations=spec,
                         seed=args.seed, progress=args.progress, initial_states=newton.initial_states)
 

@@ -13,7 +13,7 @@ MuJoCo state following the contract:
 Actions: target = offset + scale * clip(action, -clip, clip) (non-finite → 0, as the env), head joints held at
 ``head_targets``; the MJCF's ``<position>`` gains are checked against the contract's ``pd_gains`` at load.
 
-Terminations mirror kernels/terminations.py (non-finite, base too low, tilt, non-wheel ground contact) with the
+Terminations mirror kernels/terminations.py (non-finite, base too low, tilt, fall-body ground contact) with the
 thresholds the caller passes (the gait's ``TerminationCfg``); a terminated trial stops stepping (its samples are
 outside ``Traces.alive``). Initial state: the Newton run's start states when given (``initial_states``; then both
 engines start every trial identically), else the default crouch with the env's reset noise (yaw ±0.1 rad, joints
@@ -50,6 +50,9 @@ class TerminationSpec:
     max_tilt: float = 1.0
     """[rad]"""
     terminate_on_contact: bool = True
+    fall_contact_bodies: tuple[str, ...] = ("Trunk", "H2", "AL3", "AR3")
+    """Bodies whose ground contact ends a trial (the gait's ``TerminationCfg.fall_contact_bodies``); the other
+    non-wheel bodies may touch, as in training."""
 
 
 def quat_wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
@@ -202,10 +205,16 @@ class MujocoEngine:
         geom_wheel = np.full(model.ngeom, -1)
         for k, b in enumerate(wheels):
             geom_wheel[model.geom_bodyid == b] = k
+        fall_bodies = [body(n) for n in self.terminations.fall_contact_bodies]
+        if min(fall_bodies, default=0) < 0:
+            missing = [n for n, b in zip(self.terminations.fall_contact_bodies, fall_bodies, strict=True) if b < 0]
+            raise ValueError(f"fall-contact bodies {missing} are not bodies of the MuJoCo model")
+        geom_fall = np.isin(model.geom_bodyid, fall_bodies)
         actuator = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n)  # noqa: E731
         return {
             "ground": mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "ground"),
             "geom_wheel": geom_wheel,
+            "geom_fall": geom_fall,
             "wheel_bodies": np.array(wheels),
             "feet": np.array([body("left_foot_link"), body("right_foot_link")]),
             "controlled_actuators": np.array([actuator(n) for n in self.contract["joints"]["controlled"]]),
@@ -253,7 +262,7 @@ class MujocoEngine:
     # ------------------------------------------------------------------ run
 
     def _contacts(self, model, data, tables) -> tuple[np.ndarray, bool]:
-        """Per-wheel ground normal force [8] and whether a non-wheel geom touches the ground."""
+        """Per-wheel ground normal force [8] and whether a fall-contact body's geom touches the ground."""
         import mujoco
 
         force = np.zeros(8)
@@ -266,7 +275,7 @@ class MujocoEngine:
             geom = c.geom2 if c.geom1 == tables["ground"] else c.geom1
             wheel = tables["geom_wheel"][geom]
             if wheel < 0:
-                other = True
+                other = other or bool(tables["geom_fall"][geom])
                 continue
             mujoco.mj_contactForce(model, data, i, f6)
             force[wheel] += f6[0]

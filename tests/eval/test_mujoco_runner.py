@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import mujoco
+import pytest
 import numpy as np
 import torch
 import warp as wp
@@ -59,3 +60,37 @@ def test_mujoco_observation_equals_env_observation():
             builder.push(frame)
     # the whole history (oldest first) once every frame came from a step with the fixed command
     np.testing.assert_allclose(builder.observation(), obs["policy"].numpy(), atol=1e-4)
+
+
+def test_mujoco_trials_end_only_on_fall_body_contacts():
+    """As in training: a shin or foot box touching the floor does not end a trial, the trunk does."""
+    from newton_skate.eval.mujoco_runner import MujocoEngine, TerminationSpec
+
+    engine = MujocoEngine.__new__(MujocoEngine)  # only the contact tables: no policy needed
+    engine.contract = {"joints": {"controlled": list(t1.CONTROLLED_JOINTS), "held_at_default": list(t1.HEAD_JOINTS)}}
+    engine.terminations = TerminationSpec()
+    model = mujoco.MjModel.from_xml_string(build_mjcf("slices:1"))
+    tables = engine._tables(model)
+    body_of = lambda g: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g])  # noqa: E731
+    fall = {body_of(g) for g in np.flatnonzero(tables["geom_fall"])}
+    assert fall and fall <= set(TerminationSpec().fall_contact_bodies)
+    assert not any(tables["geom_fall"][g] for g in range(model.ngeom) if body_of(g).startswith("Shank"))
+
+    data = mujoco.MjData(model)
+
+    def lying_on_its_back(height: float) -> bool:
+        data.qpos[:] = model.qpos0
+        data.qpos[2] = height
+        data.qpos[3:7] = (np.cos(np.pi / 4), 0.0, -np.sin(np.pi / 4), 0.0)
+        mujoco.mj_forward(model, data)
+        return engine._contacts(model, data, tables)[1]
+
+    assert not lying_on_its_back(0.03)  # only the foot boxes and wheels touch (measured): no fall contact
+    touching = {body_of(c.geom2 if c.geom1 == tables["ground"] else c.geom1) for c in data.contact[: data.ncon]}
+    assert {"left_foot_link", "right_foot_link"} <= touching
+    assert lying_on_its_back(0.0)  # the trunk and head on the floor
+    assert MujocoEngine._termination(data, True, engine.terminations) in (2, 3, 4)
+
+    with pytest.raises(ValueError, match="not bodies of the MuJoCo model"):
+        engine.terminations = TerminationSpec(fall_contact_bodies=("Tail",))
+        engine._tables(model)
