@@ -15,7 +15,8 @@ and how far D separates a fixed policy from the reference, and whether r_amp the
 windows (a policy gradient needs that spread) or is pinned at 0.
 
 Writes ``<out>/disc_saturation_<gait>.csv`` (one row per setting and iteration) and prints one line per iteration.
-Settings: the names of :data:`PRESETS`, or ``name:field=value,field=value`` with ``AMPCfg`` fields.
+Settings: the names of :data:`PRESETS`, or ``name:field=value,field=value`` with ``AMPCfg`` fields (on top of the
+preset ``name``, or of ``base=<preset>``, else of today's defaults).
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ PRESETS: dict[str, dict] = {
 """Named settings: ``AMPCfg`` overrides of the gait's learner config (``default``: none, today's defaults;
 ``old``: the learner as it was before the saturation controls)."""
 
-FIELDS = ("setting", "iteration", "d_updates", "batch_size", "d_ref", "d_policy", "d_gap", "grad_penalty",
+FIELDS = ("setting", "iteration", "d_updates", "batch_size", "learning_rate", "optimizer", "logit_reg_weight",
+          "weight_decay", "output_weight_decay", "d_ref", "d_policy", "d_gap", "grad_penalty",
           "r_amp_policy_mean", "r_amp_policy_std", "r_amp_policy_p90", "r_amp_reference_mean", "output_weight_norm",
           "wall_s")
 
@@ -80,6 +82,8 @@ class Args:
     """Stop a setting after the iteration that ends past this budget (CPU: keep each run short)."""
     threads: int = 1
     """torch CPU threads (1 is fastest on a shared machine)."""
+    report: bool = False
+    """Only print the Markdown table of the CSV already in ``out`` (D_gap, r_amp at a few iterations per setting)."""
 
 
 def parse_setting(text: str) -> tuple[str, dict]:
@@ -94,6 +98,11 @@ def parse_setting(text: str) -> tuple[str, dict]:
         key, sep, value = item.partition("=")
         if not sep:
             raise ValueError(f"setting {text!r}: {item!r} is not field=value")
+        if key == "base":  # start from a preset: old_logit:base=old,logit_reg_weight=0.05
+            if value not in PRESETS:
+                raise ValueError(f"setting {text!r}: unknown base {value!r}; presets are {sorted(PRESETS)}")
+            overrides = {**PRESETS[value], **overrides}
+            continue
         overrides[key] = value if key == "optimizer" else (int(value) if value.lstrip("-").isdigit() else float(value))
     return name, overrides
 
@@ -147,11 +156,14 @@ def run_setting(alg, name: str, overrides: dict, windows: torch.Tensor, args: Ar
             r_pi = disc.reward(rollout)
             r_ref = amp_reward(disc(alg._sample_reference(rollout.shape[0])), eta=disc.eta, c_amp=disc.c_amp)
         row = {"setting": name, "iteration": it, "d_updates": alg.discriminator_update_count,
-               "batch_size": alg.amp_cfg.batch_size, "d_ref": d_ref, "d_policy": d_pi, "d_gap": d_ref - d_pi,
+               "batch_size": alg.amp_cfg.batch_size, "learning_rate": alg.amp_cfg.learning_rate,
+               "optimizer": alg.amp_cfg.optimizer, "logit_reg_weight": alg.amp_cfg.logit_reg_weight,
+               "weight_decay": alg.amp_cfg.weight_decay, "output_weight_decay": alg.amp_cfg.output_weight_decay,
+               "d_ref": d_ref, "d_policy": d_pi, "d_gap": d_ref - d_pi,
                "grad_penalty": gp, "r_amp_policy_mean": r_pi.mean().item(), "r_amp_policy_std": r_pi.std().item(),
                "r_amp_policy_p90": r_pi.quantile(0.9).item(), "r_amp_reference_mean": r_ref.mean().item(),
                "output_weight_norm": w_norm, "wall_s": time.monotonic() - start}
-        if not all(math.isfinite(v) for k, v in row.items() if k != "setting"):
+        if not all(math.isfinite(v) for v in row.values() if isinstance(v, float)):
             raise FloatingPointError(f"setting {name}: non-finite D statistics at iteration {it}: {row}")
         rows.append(row)
         print(f"[disc_saturation] {name:>14} it {it:3d}  D_gap {row['d_gap']:7.3f}  r_amp(pi) "
@@ -162,9 +174,35 @@ def run_setting(alg, name: str, overrides: dict, windows: torch.Tensor, args: Ar
     return rows
 
 
+def markdown_table(rows: list[dict], *, iterations: tuple[int, ...] = (0, 4, 9, 14, 19, 24)) -> str:
+    """Markdown table of D_gap and r_amp (policy mean ± std / reference) per setting at the given iterations (the
+    last one a setting reached when it stopped earlier)."""
+    settings = list(dict.fromkeys(row["setting"] for row in rows))
+    lines = ["| setting | D steps x batch | it | D updates | D_gap | r_amp(pi) mean ± std | r_amp(pi) p90 | r_amp(ref) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in settings:
+        mine = {int(row["iteration"]): row for row in rows if row["setting"] == name}
+        shown = [it for it in iterations if it in mine] or [max(mine)]
+        if max(mine) not in shown:
+            shown.append(max(mine))
+        for it in shown:
+            row = mine[it]
+            per_it = int(row["d_updates"]) // (it + 1)
+            lines.append(f"| {name} | {per_it} x {row['batch_size']} | {it} | {row['d_updates']} | "
+                         f"{float(row['d_gap']):.2f} | {float(row['r_amp_policy_mean']):.2f} ± "
+                         f"{float(row['r_amp_policy_std']):.2f} | {float(row['r_amp_policy_p90']):.2f} | "
+                         f"{float(row['r_amp_reference_mean']):.2f} |")
+    return "\n".join(lines)
+
+
 def main(args: Args) -> Path:
     """Collect (or load) windows, run every setting, write the CSV; return its path."""
     torch.set_num_threads(args.threads)
+    if args.report:
+        path = args.out / f"disc_saturation_{args.gait}.csv"
+        with open(path) as file:
+            print(markdown_table(list(csv.DictReader(file))))
+        return path
     settings = [parse_setting(text) for text in args.settings]  # bad names fail before anything is built
     args.out.mkdir(parents=True, exist_ok=True)
     windows_path = args.out / f"windows_{args.gait}.pt"

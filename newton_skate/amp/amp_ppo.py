@@ -11,6 +11,14 @@ step the env's returned window already belongs to the next episode, so the termi
 updates the AMP normalizer, then trains D on replay vs. reference batches with its own optimizer (PPO's adaptive
 schedule rewrites every param group of PPO's optimizer, which would drag D's learning rate along), then runs PPO.
 
+How hard D is trained is not in the paper, and too hard saturates it (issue 14: D(ref) - D(pi) ~ 19 within a few
+dozen iterations, r_amp pinned near 0, no signal left for the policy). So D's training has its own knobs in
+``AMPCfg``, independent of PPO's epochs and mini-batches and of the env count: ``num_updates_per_iteration``
+optimizer steps of ``batch_size`` policy + reference windows, D's ``learning_rate``, the logit regularization
+``logit_reg_weight`` (in the loss, :mod:`~newton_skate.amp.discriminator`) and weight decay per parameter group
+(hidden layers ``weight_decay``, output layer ``output_weight_decay``). A resumed D optimizer keeps its moments but
+takes these settings from the config (docs/amp.md).
+
 A diverged world never poisons the discriminator: a scored window (terminal or live) with any non-finite value is
 replaced by zeros before D sees it, gets r_amp = 0, and is left out of the replay buffer and hence of the normalizer
 and of D's training. Masks only: nothing in ``process_env_step`` reads device memory on the host. The number of

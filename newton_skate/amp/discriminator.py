@@ -18,7 +18,7 @@ penalty is taken with respect to D's (normalized) input, as in the usual AMP imp
 updated from sums (not batch means), so a batch that is empty on one process of a multi-GPU run adds nothing instead
 of a NaN.
 
-Saturation controls (not in the paper; defaults and measurements in docs/decisions.md, "Discriminator saturation"):
+Saturation controls (not in the paper; defaults and measurements in docs/amp.md, "Discriminator saturation"):
 the paper's L_D is kept term for term, and :meth:`Discriminator.compute_loss` adds only the logit regularization
 ``w_logit ||W_out||^2`` on the output layer's weights (as MimicKit and the original AMP code do), which keeps the
 raw scores from growing without bound once D separates the two distributions. Weight decay and the number and size

@@ -57,22 +57,28 @@ class AMPCfg:
     # Discriminator training. The paper gives L_D and its constants, nothing about how often or how hard D is
     # trained; with rsl-rl's PPO sizes (5 epochs x 4 mini-batches) D took 20 Adam steps per iteration and separated
     # policy from reference within a few dozen iterations (issue 14: D(ref) - D(pi) ~ 19, r_amp 2.04 -> 0.08).
-    # The fields below are the saturation controls (docs/decisions.md, "Discriminator saturation": measurements).
-    learning_rate: float = 1.0e-4
-    """Fixed learning rate of D's own optimizer (not in the paper; common AMP value; MimicKit 2.5e-4)."""
+    # The fields below are the saturation controls (docs/amp.md, "Discriminator saturation": measurements).
+    learning_rate: float = 2.5e-5
+    """Fixed learning rate of D's own optimizer (before: 1e-4; MimicKit 2.5e-4). With 4 steps per iteration this keeps
+    D(ref) - D(pi) at 3.4 after 25 iterations against a fixed policy, where 1e-4 reached 6.9 (docs/amp.md)."""
     optimizer: str = "adamw"
     """Optimizer name understood by ``rsl_rl.utils.resolve_optimizer``; ``adamw`` decays weights decoupled from the
     gradient, ``adam`` turns the weight decays below into an L2 term in the gradient."""
-    num_updates_per_iteration: int = 20
-    """D mini-batches (optimizer steps) per learning iteration (before: PPO's epochs x mini-batches = 20)."""
-    batch_size: int = 4096
-    """Policy windows per D mini-batch, drawn from the replay buffer, plus as many reference windows."""
+    num_updates_per_iteration: int = 4
+    """D mini-batches (optimizer steps) per learning iteration (before: PPO's epochs x mini-batches = 20). D's
+    separation grows with its step count: 20 steps of 1e-4 reached D(ref) - D(pi) = 10.5 in 25 iterations."""
+    batch_size: int = 1024
+    """Policy windows per D mini-batch, drawn from the replay buffer, plus as many reference windows (before: the
+    rollout / 4, 24576 at 4096 envs). 1024 and 4096 gave the same D(ref) - D(pi) curve (within 0.02), 1024 at a
+    quarter of the cost."""
     logit_reg_weight: float = 0.0
-    """w_logit: w_logit ||W_out||^2 (output layer's weights) added to L_D (MimicKit: 0.01)."""
+    """w_logit: w_logit ||W_out||^2 (output layer's weights) added to L_D (MimicKit: 0.01). Off: even 1.0 changed
+    D(ref) - D(pi) by < 1 % (D's scores grow through its hidden layers, ||W_out|| stays ~0.6)."""
     weight_decay: float = 0.0
-    """Weight decay of D's hidden layers (weights and biases; HUSKY 1e-3, MimicKit 1e-4)."""
+    """Weight decay of D's hidden layers (weights and biases; HUSKY 1e-3, MimicKit 1e-4). Off: 1e-3 (and 1e-3 on the
+    output layer, as an L2 gradient under Adam) changed D(ref) - D(pi) by < 1 %."""
     output_weight_decay: float = 0.0
-    """Weight decay of D's output layer (weights and bias; HUSKY 1e-1)."""
+    """Weight decay of D's output layer (weights and bias; HUSKY 1e-1). Off, like ``weight_decay``."""
     replay_buffer_size: int = 1_000_000
     """Policy windows kept for D's "fake" batches (not in the paper; common AMP value)."""
 

@@ -151,7 +151,7 @@ def test_update_reports_amp_terms_and_keeps_d_learning_rate(point_mass_env, circ
     # The normalizer saw this rollout's 128 policy windows and 128 reference windows
     assert alg.discriminator.normalizer.count.item() == 2 * 16 * 8
     # PPO's adaptive schedule may move its lr; D's stays at its own value
-    assert alg.discriminator_optimizer.param_groups[0]["lr"] == pytest.approx(1.0e-4)
+    assert [g["lr"] for g in alg.discriminator_optimizer.param_groups] == [alg.amp_cfg.learning_rate] * 2
 
 
 def test_mixing_uses_the_envs_task_reward_and_logs_the_unclipped_one(point_mass_env, circle_motion):
