@@ -158,7 +158,7 @@ def solve_ik(
         state = forward_kinematics(root_pos, root_rot.as_quat(), q)
         jac, err, weight, _, _ = residuals(state)
 
-        def step(jac):
+        def step(jac, weight=weight, err=err):
             """The damped least-squares step for Jacobians [T, m, n]."""
             jtw = jac.transpose(0, 2, 1) * weight[None, None, :]
             lhs = jtw @ jac + settings.damping * np.eye(num_vars)

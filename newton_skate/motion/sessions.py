@@ -46,7 +46,6 @@ from newton_skate.motion.synth import _hermite, _min_jerk, _solve, _Targets, nom
 from newton_skate.robot import t1
 from newton_skate.robot.skate import SkateParams
 
-
 SESSION_IK = IKSettings(limit_fraction=0.9)
 """Sessions keep the legs inside the env's soft joint limits (0.9 of each range); the residual is reported."""
 SESSION_FOOT_WEIGHT = 10.0
@@ -256,7 +255,8 @@ def synthesize_pump_session(params: PumpSessionParams, *, skate: SkateParams | N
     targets = _Targets(trunk, _trunk_rotation(pitch, roll, trunk_yaw), feet, yaw, arms)
     q_nominal = nominal_joint_pos(p.knee_bend, float(np.mean(pitch)))
     meta = {"gait": "pump", "profile": str(p.profile.plateaus), "seed": str(var.seed)}
-    return _solve(targets, q_nominal, p.fps, "synth:pump-session", meta, settings=SESSION_IK, foot_weight=SESSION_FOOT_WEIGHT)
+    return _solve(targets, q_nominal, p.fps, "synth:pump-session", meta, settings=SESSION_IK,
+                  foot_weight=SESSION_FOOT_WEIGHT)
 
 
 def _arm_targets(noise, var: Variation, swing: np.ndarray, *, symmetric: bool) -> dict[str, np.ndarray]:
@@ -412,7 +412,6 @@ def synthesize_push_session(params: PushSessionParams, *, skate: SkateParams | N
     rng = np.random.default_rng(var.seed)
     dt = 1.0 / p.fps
     time = np.arange(int(round(p.profile.duration * p.fps)) + 1) * dt
-    num = len(time)
     v = p.profile.speed(time)
     path_x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
     noise = lambda sigma, spacing=var.spacing: _smooth_noise(rng, time, spacing, sigma)  # noqa: E731
@@ -447,7 +446,8 @@ def synthesize_push_session(params: PushSessionParams, *, skate: SkateParams | N
     targets = _Targets(trunk, _trunk_rotation(pitch, roll, trunk_yaw), feet, np.stack(yaws, axis=1), arms)
     q_nominal = nominal_joint_pos(p.knee_bend, float(np.mean(pitch)))
     meta = {"gait": "push", "profile": str(p.profile.plateaus), "seed": str(var.seed)}
-    return _solve(targets, q_nominal, p.fps, "synth:push-session", meta, settings=SESSION_IK, foot_weight=SESSION_FOOT_WEIGHT)
+    return _solve(targets, q_nominal, p.fps, "synth:push-session", meta, settings=SESSION_IK,
+                  foot_weight=SESSION_FOOT_WEIGHT)
 
 
 MIRROR_SIGN = {name: (1.0 if "Pitch" in name else -1.0) for name in t1.JOINT_NAMES}

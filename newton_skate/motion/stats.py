@@ -19,8 +19,8 @@ and ``docs/figures/motion_speed_<gait>.png``:
   clearly separable (a policy that stands still in the default pose should not look like the reference).
 
 Our choices (the paper reports none of this): 2 s blocks, classifier size, 600 Adam steps at lr 1e-3,
-batch 256 (balanced), 25 % held out in the crouch probe, a rollout of 16 worlds × 150 steps with the first 5 steps of each world dropped (the window is
-still filling).
+batch 256 (balanced), 25 % held out in the crouch probe, a rollout of 16 worlds × 150 steps with the first
+5 steps of each world dropped (the window is still filling).
 """
 
 from __future__ import annotations
@@ -305,7 +305,7 @@ def speed_figure(report: dict, path: str | Path, *, dataset: str | Path | None =
     left.set_xlabel("time in segment [s]")
     left.set_ylabel("forward speed [m/s]")
     left.set_title(f"{gait}: sessions (stand, start, glide, stop)")
-    left.legend(fontsize=7, ncol=2)
+    left.legend(fontsize=7, ncol=2, loc="upper left")
     sp = report["speed"]
     edges = np.array(sp["bin_edges"])
     centres, width = 0.5 * (edges[1:] + edges[:-1]), np.diff(edges)
