@@ -40,9 +40,10 @@ PRESETS: dict[str, dict] = {
     "old": {"optimizer": "adam", "num_updates_per_iteration": 20, "batch_size": OLD_BATCH, "learning_rate": 1e-4,
             "logit_reg_weight": 0.0, "weight_decay": 0.0, "output_weight_decay": 0.0},
     "default": {},
-    "few_updates": {"num_updates_per_iteration": 2},
-    "logit_reg": {"logit_reg_weight": 0.05},
-    "low_lr": {"learning_rate": 2.5e-5},
+    "lr_1e-4": {"learning_rate": 1e-4},
+    "updates_20": {"num_updates_per_iteration": 20},
+    "updates_1": {"num_updates_per_iteration": 1},
+    "logit_reg": {"logit_reg_weight": 0.01},
     "weight_decay": {"weight_decay": 1e-3, "output_weight_decay": 1e-1},
 }
 """Named settings: ``AMPCfg`` overrides of the gait's learner config (``default``: none, today's defaults;
@@ -62,7 +63,7 @@ class Args:
     """Gait (env, reference data, AMP constants)."""
     out: Path
     """Output folder (CSV, collected windows)."""
-    settings: tuple[str, ...] = ("old", "default")
+    settings: tuple[str, ...] = ("old", "default", "lr_1e-4", "updates_20", "logit_reg", "weight_decay")
     """Preset names or ``name:field=value,...`` (AMPCfg fields)."""
     num_envs: int = 64
     """Worlds of the collecting env."""

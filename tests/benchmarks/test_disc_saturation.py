@@ -1,0 +1,38 @@
+"""benchmarks.disc_saturation: settings parse onto presets, the report table reads the CSV rows."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from benchmarks.disc_saturation import OLD_BATCH, PRESETS, markdown_table, parse_setting
+from newton_skate.amp.runner_cfg import pump_glide_runner_cfg
+
+
+def test_settings_are_amp_config_overrides_on_a_preset():
+    assert parse_setting("default") == ("default", {})
+    name, old = parse_setting("old")
+    assert name == "old" and old["num_updates_per_iteration"] == 20 and old["batch_size"] == OLD_BATCH
+    name, mine = parse_setting("old_lr:base=old,learning_rate=2.5e-5,num_updates_per_iteration=3,optimizer=adamw")
+    assert name == "old_lr" and mine == {**PRESETS["old"], "learning_rate": 2.5e-5, "num_updates_per_iteration": 3,
+                                         "optimizer": "adamw"}
+    for preset in PRESETS:  # every preset is a valid AMPCfg once the old batch placeholder is resolved
+        values = {k: (64 if v == OLD_BATCH else v) for k, v in PRESETS[preset].items()}
+        dataclasses.replace(pump_glide_runner_cfg().amp, **values)
+    with pytest.raises(ValueError, match="unknown setting 'nope'"):
+        parse_setting("nope")
+    with pytest.raises(ValueError, match="unknown base 'nope'"):
+        parse_setting("x:base=nope")
+    with pytest.raises(ValueError, match="is not field=value"):
+        parse_setting("x:learning_rate")
+
+
+def test_report_table_shows_the_requested_iterations_and_the_last_one():
+    rows = [{"setting": "a", "iteration": str(it), "d_updates": str(4 * (it + 1)), "batch_size": "1024",
+             "d_gap": str(0.5 * it), "r_amp_policy_mean": "1.0", "r_amp_policy_std": "0.5",
+             "r_amp_policy_p90": "1.5", "r_amp_reference_mean": "3.0"} for it in range(7)]
+    lines = markdown_table(rows, iterations=(0, 4, 9)).splitlines()
+    assert len(lines) == 2 + 3  # header, rule, iterations 0, 4 and the last reached (6)
+    assert lines[2].startswith("| a | 4 x 1024 | 0 | 4 | 0.00 |")
+    assert lines[4].startswith("| a | 4 x 1024 | 6 | 28 | 3.00 |")
