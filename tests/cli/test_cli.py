@@ -141,3 +141,19 @@ def test_code_state_is_logged_for_this_checkout_only(tmp_path, monkeypatch, caps
     assert logger._store_code_state() == []
     assert not (tmp_path / "run2" / "git").exists()
     assert "Could not find git repository" not in capsys.readouterr().out
+
+
+def test_sigterm_ends_a_command_like_ctrl_c(capsys):
+    import os
+    import signal
+
+    from newton_skate.cli import run_main
+
+    def entry(argv):
+        os.kill(os.getpid(), signal.SIGTERM)  # `kill <pid>` while the command runs
+        raise AssertionError("SIGTERM did not interrupt the command")
+
+    with pytest.raises(SystemExit) as exit_:
+        run_main(entry, [])
+    assert exit_.value.code == 130
+    assert capsys.readouterr().err.strip() == "interrupted"
