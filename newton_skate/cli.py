@@ -276,6 +276,18 @@ def check_checkpoint_file(path: Path, *, gait: str | None = None, flag: str = "-
         raise CliError(f"{flag} {path}: not a newton-skate checkpoint (no gait/layout metadata)", exit_code=1)
     if gait is not None and meta.get("gait") != gait:
         raise CliError(f"{flag} {path}: checkpoint of the {meta.get('gait')} gait, this run is --gait {gait}")
+    if gait is not None and "layout_signature" in meta:
+        import types
+
+        from newton_skate.env.contract import layout_signature
+        from newton_skate.tasks import GAITS
+
+        expected = layout_signature(types.SimpleNamespace(cfg=GAITS[gait]()))  # what the env's contract will say
+        if meta["layout_signature"] != expected:
+            raise CliError(f"{flag} {path}: trained with another observation/action layout "
+                           f"({meta['layout_signature']}, this code: {expected}): history length, observation terms, "
+                           "joints or action scales "
+                           "changed since; retrain, or use the code version it was trained with", exit_code=1)
     return saved
 
 

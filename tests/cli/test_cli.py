@@ -58,6 +58,11 @@ def test_run_folder_resolves_to_its_latest_checkpoint(tmp_path, capsys):
     assert "model_10.pt (the latest of 3" in capsys.readouterr().out
     with pytest.raises(CliError, match="checkpoint of the pump gait, this run is --gait push"):
         resolve_checkpoint(tmp_path / "model_2.pt", gait="push")
+    stale = tmp_path / "stale.pt"
+    torch.save({"actor_state_dict": {}, "infos": {"newton_skate": {"gait": "pump", "layout_signature": "0" * 16}}},
+               stale)
+    with pytest.raises(CliError, match="another observation/action layout"):
+        resolve_checkpoint(stale, gait="pump")  # refused before an env is built, not after
     torch.save({"model_state_dict": {}}, tmp_path / "other.pt")
     with pytest.raises(CliError, match="not an rsl-rl checkpoint"):
         resolve_checkpoint(tmp_path / "other.pt", gait="pump")
