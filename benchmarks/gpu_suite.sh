@@ -57,15 +57,15 @@ variants=(
   "solver_iterations=5 ls_iterations=10 train_iterations=0"
   "ground_contacts=wheels nconmax=144 njmax=766 train_iterations=0"
   "njmax=622 train_iterations=0"
-  "disc_learning_epochs=2"
-  "num_mini_batches=2 disc_mini_batches=2"
+  "num_mini_batches=2"
   "fused_adam=true"
+  "num_learning_epochs=3"
   "solver_iterations=3 ls_iterations=5 train_iterations=0"
   "tolerance=1e-5 train_iterations=0"
 )
 if [ "$tiny" = 1 ]; then
   variants=("solver_iterations=5 ls_iterations=10 train_iterations=0" "ground_contacts=wheels train_iterations=0"
-            "num_mini_batches=2 disc_learning_epochs=1 fused_adam=true")
+            "num_mini_batches=2 disc_updates=2 fused_adam=true")
 fi
 
 [ $# -gt 0 ] || set -- issue15

@@ -87,10 +87,10 @@ class BenchmarkSettings:
     """PPO epochs per iteration (runner config 5)."""
     num_mini_batches: int | None = None
     """PPO mini-batches per epoch (runner config 4)."""
-    disc_learning_epochs: int | None = None
-    """Discriminator epochs per iteration (None: PPO's)."""
-    disc_mini_batches: int | None = None
-    """Discriminator mini-batches per epoch (None: PPO's); D's batch is ``worlds × steps / disc_mini_batches``."""
+    disc_updates: int | None = None
+    """Discriminator optimizer steps per iteration (``AMPCfg.num_updates_per_iteration``)."""
+    disc_batch_size: int | None = None
+    """Policy windows (and as many reference windows) per discriminator step (``AMPCfg.batch_size``)."""
     fused_adam: bool = False
     """Rebuild PPO's and D's Adam optimizers with ``fused=True`` (torch's fused kernel, CUDA or CPU)."""
     torch_compile_mode: str | None = None
@@ -108,8 +108,8 @@ class BenchmarkSettings:
         """``name=value`` of every non-default simulator and learner option, space-separated ('' for defaults)."""
         if self.label is not None:
             return self.label
-        learner = {n: getattr(self, n) for n in ("num_learning_epochs", "num_mini_batches", "disc_learning_epochs",
-                                                  "disc_mini_batches", "torch_compile_mode")
+        learner = {n: getattr(self, n) for n in ("num_learning_epochs", "num_mini_batches", "disc_updates",
+                                                  "disc_batch_size", "torch_compile_mode")
                    if getattr(self, n) is not None}
         if self.fused_adam:
             learner["fused_adam"] = True
@@ -404,14 +404,16 @@ def make_runner(env, motion, settings: BenchmarkSettings):
     learner_fields = {  # flag → (config block, field)
         "num_learning_epochs": (cfg.ppo, "num_learning_epochs"),
         "num_mini_batches": (cfg.ppo, "num_mini_batches"),
-        "disc_learning_epochs": (cfg.amp, "num_learning_epochs"),
-        "disc_mini_batches": (cfg.amp, "num_mini_batches"),
+        "disc_updates": (cfg.amp, "num_updates_per_iteration"),
+        "disc_batch_size": (cfg.amp, "batch_size"),
     }
     for flag, (block, name) in learner_fields.items():
         value = getattr(settings, flag)
         if value is not None:
             if value < 1:
                 raise ValueError(f"--{flag.replace('_', '-')} must be >= 1, got {value}")
+            if name not in {f.name for f in dataclasses.fields(block)}:  # the learner config changed under us
+                raise ValueError(f"--{flag.replace('_', '-')}: {type(block).__name__} has no field {name!r}")
             setattr(block, name, value)
     if settings.torch_compile_mode is not None:
         cfg.torch_compile_mode = settings.torch_compile_mode
@@ -425,13 +427,13 @@ def make_runner(env, motion, settings: BenchmarkSettings):
 
 
 def use_fused_adam(alg) -> None:
-    """Rebuild the PPO and discriminator Adam optimizers with ``fused=True`` (same parameter groups and settings).
+    """Rebuild the PPO and discriminator Adam / AdamW optimizers with ``fused=True`` (same groups and settings).
 
     Called before the first update, so there is no optimizer state to carry over."""
     for name in ("optimizer", "discriminator_optimizer"):
         old = getattr(alg, name)
         if not isinstance(old, torch.optim.Adam):
-            raise ValueError(f"--fused-adam: alg.{name} is {type(old).__name__}, not Adam")
+            raise ValueError(f"--fused-adam: alg.{name} is {type(old).__name__}, not Adam or AdamW")
         if old.state:
             raise ValueError(f"--fused-adam: alg.{name} already has state (rebuild it before the first update)")
         groups = [{k: v for k, v in g.items() if k not in ("foreach", "fused")} for g in old.param_groups]

@@ -8,7 +8,6 @@ import pytest
 import torch
 
 from benchmarks.ceiling import CeilingArgs, run_ceiling
-from benchmarks.measure import BenchmarkRow
 from benchmarks.report import format_ceiling, format_options, read_csv
 from benchmarks.soak import LEARNER_INPUTS, SoakArgs, SoakChecks, run_soak
 from benchmarks.throughput import ThroughputArgs, parse_variant, run_throughput
@@ -96,4 +95,7 @@ def test_soak_cpu_smoke(tmp_path):
     report = run_soak(SoakArgs(device="cpu", worlds=2, steps=4, out_dir=tmp_path, tag="smoke"))
     assert report["passed"], report["failures"]
     assert report["steps"] == 4 and report["overflow_worlds"] == 0
+    # the robots stand on their wheels: contacts every step, at least 4 pyramidal rows per contact
+    assert 8 <= report["contacts_max"] <= report["nconmax"]
+    assert 4 * 8 <= report["constraint_rows_max"] <= report["njmax"]
     assert (tmp_path / "smoke_soak.json").is_file()
