@@ -60,6 +60,15 @@ class BuildArgs:
     settings: ProcessSettings = field(default_factory=ProcessSettings)
 
 
+def _check_rollout(steps: int, worlds: int) -> None:
+    """Reject a crouch rollout that cannot fill an AMP window, before any work is done."""
+    from newton_skate.cli import CliError
+
+    if steps < 0 or 0 < steps <= 5 or (steps and worlds < 1):
+        raise CliError(f"--rollout-steps must be 0 or more than 5 and --rollout-worlds at least 1, got "
+                       f"{steps} steps, {worlds} worlds")
+
+
 def run_build(args: BuildArgs) -> Path:
     """Build the dataset of ``args``, print the report and write the stats; return the dataset path."""
     from newton_skate.cli import check_input_file, check_output_file
@@ -67,6 +76,7 @@ def run_build(args: BuildArgs) -> Path:
     for source in args.source:
         check_input_file(source, flag="--source", suffixes=(".pkl", ".pickle", ".npz"))
     check_output_file(args.out, flag="--out", suffixes=(".npz",))
+    _check_rollout(args.rollout_steps, 16)
     path, _, text = build_dataset(args.gait, source=args.source or None, with_synth=args.with_synth, out=args.out,
                                   settings=args.settings, drop_joints=args.drop_joints,
                                   fill_missing=args.fill_missing)
@@ -81,8 +91,18 @@ def run_build(args: BuildArgs) -> Path:
 
 def stats(gait: Gait, dataset: Path | None = None, out_dir: Path | None = None, rollout_worlds: int = 16,
           rollout_steps: int = 150) -> None:
-    """Measure a dataset (speed coverage vs the command, AMP feature stats, separability); write the report."""
+    """Measure a dataset (speed coverage vs the command, AMP feature stats, separability); write the report.
+
+    Args:
+        gait: Which gait's command distribution and env to compare against.
+        dataset: Dataset file; default data/motions/{pump,push}_glide.npz.
+        out_dir: Folder of motion_stats_<gait>.{json,md} and figures/motion_speed_<gait>.png; default docs/.
+        rollout_worlds: Worlds of the zero-action default-crouch rollout (CPU).
+        rollout_steps: Its control steps (0 skips the crouch probe; otherwise more than 5).
+    """
     from newton_skate.cli import check_input_file
+
+    _check_rollout(rollout_steps, rollout_worlds)
 
     check_input_file(dataset, flag="--dataset", suffixes=(".npz",))
     for written in write_stats(gait, dataset=dataset, out_dir=out_dir, rollout_worlds=rollout_worlds,
@@ -96,6 +116,10 @@ def view(file: tyro.conf.Positional[Path], rrd: Path = Path("motion.rrd"), secon
 
     --stride N records every N-th frame (smaller files; the replay keeps real time).
     """
+    from newton_skate.cli import CliError
+
+    if stride < 1:
+        raise CliError(f"--stride must be a positive integer, got {stride}")
     path = record_clip(load_any_clip(file, segment=segment), rrd, max_seconds=seconds, stride=stride)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
 

@@ -21,3 +21,19 @@ def test_synth_import_build_view(tmp_path, capsys):
     rrd = tmp_path / "pump.rrd"
     view(dataset_path, rrd=rrd, seconds=1.0, segment=0)
     assert rrd.stat().st_size > 10_000
+    strided = tmp_path / "strided.rrd"
+    view(dataset_path, rrd=strided, seconds=1.0, segment=0, stride=2)
+    assert strided.stat().st_size < 0.8 * rrd.stat().st_size  # static parts (ground, setup) do not shrink
+
+
+def test_stats_and_build_reject_a_rollout_too_short_for_a_window(tmp_path):
+    import pytest
+
+    from newton_skate.cli import CliError
+    from newton_skate.motion.__main__ import stats
+
+    with pytest.raises(CliError, match="--rollout-steps must be 0 or more than 5"):
+        stats("pump", rollout_steps=3)
+    with pytest.raises(CliError, match="--rollout-steps must be 0 or more than 5"):
+        run_build(BuildArgs(gait="pump", out=tmp_path / "p.npz", rollout_steps=-1))
+    assert not (tmp_path / "p.npz").exists()
