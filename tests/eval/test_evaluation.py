@@ -67,7 +67,7 @@ def test_pump_protocols_newton_and_mujoco(tmp_path):
 
 @pytest.mark.slow
 def test_push_protocols_newton(tmp_path):
-    out = run_evaluation(EvalArgs(gait="push", out_root=tmp_path, record_worlds=0,
+    out = run_evaluation(EvalArgs(gait="push", engine="newton", out_root=tmp_path, record_worlds=0,
                                   protocols=("push-velocity", "push-support"), **TINY))
     results, report = _check_outputs(out, ("push-velocity", "push-support"), ["newton"])
     assert "## Push Glide forward velocity response" in report and "## Push Glide support-phase timing" in report
