@@ -1,7 +1,7 @@
 """Discriminator saturation under a fixed policy: D's own training, one setting per run (issue 14, docs/amp.md).
 
     python -m benchmarks.disc_saturation --gait pump --num-envs 64 --rollouts 4 --iterations 25 \
-        --settings old default --out DIR [--windows DIR/windows_pump.pt]
+        --settings old default --out DIR [--save-windows | --windows DIR/windows_pump.pt]
 
 First it collects ``rollouts`` rollouts of ``num_steps_per_env`` steps from the real ``SkateEnv`` under the
 initial policy (or ``--checkpoint``), scoring the windows exactly as ``AMPPPO.process_env_step`` does (terminal
@@ -72,7 +72,9 @@ class Args:
     iterations: int = 25
     """Learning iterations of D per setting."""
     windows: Path | None = None
-    """Reuse windows saved by an earlier run (skips building the env)."""
+    """Reuse windows saved by an earlier run (``--save-windows``; skips the rollouts)."""
+    save_windows: bool = False
+    """Save the collected windows to ``<out>/windows_<gait>.pt`` (4 rollouts of 4096 envs: ~470 MB)."""
     checkpoint: Path | None = None
     """Policy to collect with (default: the initial policy)."""
     device: str = "cpu"
@@ -179,8 +181,9 @@ def markdown_table(rows: list[dict], *, iterations: tuple[int, ...] = (0, 4, 9, 
     """Markdown table of D_gap and r_amp (policy mean ± std / reference) per setting at the given iterations (the
     last one a setting reached when it stopped earlier)."""
     settings = list(dict.fromkeys(row["setting"] for row in rows))
-    lines = ["| setting | D steps x batch | it | D updates | D_gap | r_amp(pi) mean ± std | r_amp(pi) p90 | r_amp(ref) |",
-             "|---|---|---|---|---|---|---|---|"]
+    header = ("| setting | D steps x batch | it | D updates | D_gap | r_amp(pi) mean ± std | r_amp(pi) p90 "
+              "| r_amp(ref) |")
+    lines = [header, "|---|---|---|---|---|---|---|---|"]
     for name in settings:
         mine = {int(row["iteration"]): row for row in rows if row["setting"] == name}
         shown = [it for it in iterations if it in mine] or [max(mine)]
@@ -217,8 +220,10 @@ def main(args: Args) -> Path:
         _, runner, _, _, _ = build_run(train_args)
     else:
         windows, runner = collect_windows(args)
-        torch.save(windows.cpu(), windows_path)
-        print(f"[disc_saturation] collected {tuple(windows.shape)} windows -> {windows_path}", flush=True)
+        print(f"[disc_saturation] collected {tuple(windows.shape)} windows", flush=True)
+        if args.save_windows:
+            torch.save(windows.cpu(), windows_path)
+            print(f"[disc_saturation] saved them to {windows_path}", flush=True)
     alg = runner.alg
     alg.base_amp_cfg = alg.amp_cfg
     path = args.out / f"disc_saturation_{args.gait}.csv"
@@ -236,4 +241,7 @@ def main(args: Args) -> Path:
 
 
 if __name__ == "__main__":
+    from newton_skate.cli import configure_output
+
+    configure_output(verbose=False)
     main(tyro.cli(Args))

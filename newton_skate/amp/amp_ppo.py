@@ -87,6 +87,10 @@ class AMPPPO(PPO):
 
     discriminator: Discriminator
     """D_psi with its AMP-window normalizer."""
+    discriminator_optimizer: torch.optim.Optimizer
+    """D's own optimizer: two parameter groups (hidden layers, output layer) with their own weight decay."""
+    discriminator_update_count: int
+    """D optimizer steps taken since D was built (not saved; ``num_updates_per_iteration`` per ``update()``)."""
 
     def __init__(self, actor: MLPModel, critic: MLPModel, storage: RolloutStorage, *, amp_cfg: dict, **kwargs) -> None:
         """Build PPO, then the discriminator, its optimizer and the replay buffer.
@@ -107,9 +111,6 @@ class AMPPPO(PPO):
                 f" provides {list(storage.observations.keys())}."
             )
         amp_dim = storage.observations[group].shape[-1]
-        self.discriminator: Discriminator
-        self.discriminator_optimizer: torch.optim.Optimizer
-        self.discriminator_update_count: int
         self.build_discriminator(amp_dim)
         self.amp_replay_buffer = AMPReplayBuffer(self.amp_cfg.replay_buffer_size, amp_dim, device=self.device)
         self.motion_reference: AMPReference | None = None
@@ -145,7 +146,6 @@ class AMPPPO(PPO):
         )
         self.discriminator_optimizer.register_load_state_dict_pre_hook(self._configured_discriminator_optimizer_state)
         self.discriminator_update_count = 0
-        """D optimizer steps taken since D was built (not saved; ``num_updates_per_iteration`` per ``update()``)."""
 
     def set_motion_reference(self, reference: AMPReference) -> None:
         """Attach the reference motion source used for D's "real" batches and the normalizer.
@@ -320,7 +320,8 @@ class AMPPPO(PPO):
             return state_dict  # another network: torch's own check names the mismatch
         groups, start = [], 0
         for group, size in zip(optimizer.param_groups, sizes, strict=True):
-            groups.append({**{k: v for k, v in group.items() if k != "params"}, "params": saved_ids[start:start + size]})
+            settings = {key: value for key, value in group.items() if key != "params"}
+            groups.append({**settings, "params": saved_ids[start:start + size]})
             start += size
         return {**state_dict, "param_groups": groups}
 
