@@ -19,11 +19,10 @@ from newton_skate.motion.clip import MotionClip
 from newton_skate.motion.dataset import default_dataset_path, save_dataset
 from newton_skate.motion.gmr import load_motion
 from newton_skate.motion.process import ProcessedMotion, ProcessSettings, format_report, process_clip
+from newton_skate.motion.profile import SpeedProfile, Variation
 from newton_skate.motion.sessions import (
     PumpSessionParams,
     PushSessionParams,
-    SpeedProfile,
-    Variation,
     mirror_clip,
     synthesize_pump_session,
     synthesize_push_session,

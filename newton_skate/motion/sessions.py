@@ -2,8 +2,9 @@
 
 The constant-speed synthesizers of ``synth.py`` never stand, start or stop, and every cycle is the same. A
 *session* runs one gait along a piecewise speed profile ``v(t)`` (plateaus joined by minimum-jerk
-transitions, ``SpeedProfile``) and adds seeded, smooth cycle-to-cycle variation (``Variation``). Everything is
-written in the path frame (x forward, y left; the path origin moves at ``v(t)``) and solved by the same IK.
+transitions, ``profile.SpeedProfile``) and adds seeded, smooth cycle-to-cycle variation
+(``profile.Variation``). Everything is written in the path frame (x forward, y left; the path origin moves at
+``v(t)``) and solved by the same IK.
 
 Rolling constraint (``synth.py``): a grounded skate moves only along its heading. Here the skate's forward
 world speed ``u = v + ẋ_rel`` varies and may be zero, so the constraint is built in rather than read off:
@@ -20,7 +21,7 @@ world speed ``u = v + ẋ_rel`` varies and may be zero, so the constraint is bui
   at lift-off (``u ≥ (1 - push_back_ratio) v``, with the cycle's lowest speed), and the grounded yaw is the
   heading of the world velocity, ``atan2(ẏ, u)``.
 
-Variation (``Variation``, one ``numpy.random.default_rng(seed)`` per session): every varied quantity is a
+Variation (``profile.Variation``, one ``numpy.random.default_rng(seed)`` per session): every varied quantity is a
 smooth random process (a C² cubic spline through Gaussian knots about one cycle apart), so the period,
 amplitudes, stance width, trunk pitch/roll/height, fore-aft foot offsets and arm swing change from cycle to
 cycle without jumps. Trunk pitch and height also change with phase (dip and lean into each push or pump)
@@ -36,12 +37,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from newton_skate.motion.clip import MotionClip
 from newton_skate.motion.ik import IKSettings
 from newton_skate.motion.kinematics import center_of_mass, forward_kinematics
+from newton_skate.motion.profile import SpeedProfile, Variation, lookup, smooth_noise, smoothstep
 from newton_skate.motion.synth import _hermite, _min_jerk, _solve, _Targets, nominal_joint_pos
 from newton_skate.robot import t1
 from newton_skate.robot.skate import SkateParams
@@ -51,105 +52,6 @@ SESSION_IK = IKSettings(limit_fraction=0.9)
 SESSION_FOOT_WEIGHT = 10.0
 """Skate pose tasks weigh this much more than the trunk's: where a soft limit is reached the trunk gives way,
 and the grounded skates keep rolling along their heading."""
-
-
-@dataclass(kw_only=True)
-class SpeedProfile:
-    """Forward speed over time: ``(speed [m/s], hold [s])`` plateaus joined by minimum-jerk transitions."""
-
-    plateaus: tuple[tuple[float, float], ...]
-    """Speed and how long it is held, in order; the first and last are usually (0, hold): stand still."""
-    accel: float = 0.2
-    """Peak acceleration of a transition [m/s²] (a min-jerk step of Δv takes 1.875 |Δv| / accel)."""
-    min_transition: float = 1.0
-    """Shortest transition [s]."""
-
-    def __post_init__(self) -> None:
-        if not self.plateaus:
-            raise ValueError("SpeedProfile needs at least one plateau")
-        for speed, hold in self.plateaus:
-            if not (np.isfinite(speed) and speed >= 0.0 and np.isfinite(hold) and hold >= 0.0):
-                raise ValueError(f"plateau (speed {speed}, hold {hold}) must be finite and >= 0")
-        if self.accel <= 0.0:
-            raise ValueError(f"accel must be > 0, got {self.accel}")
-
-    def knots(self) -> list[tuple[float, float, float]]:
-        """(start time [s], end time [s], speed at the end) of every hold and transition, in order."""
-        pieces, time = [], 0.0
-        previous = self.plateaus[0][0]
-        for k, (speed, hold) in enumerate(self.plateaus):
-            if k > 0:
-                duration = max(self.min_transition, 1.875 * abs(speed - previous) / self.accel)
-                pieces.append((time, time + duration, speed))
-                time += duration
-            pieces.append((time, time + hold, speed))
-            time += hold
-            previous = speed
-        return pieces
-
-    @property
-    def duration(self) -> float:
-        """Total length [s]."""
-        return self.knots()[-1][1]
-
-    def speed(self, time: np.ndarray) -> np.ndarray:
-        """Speed [m/s] at ``time`` [s] (held constant outside the profile)."""
-        v = np.full_like(time, self.plateaus[0][0], dtype=np.float64)
-        start_speed = self.plateaus[0][0]
-        for start, stop, end_speed in self.knots():
-            inside = time >= start
-            if stop > start:
-                s = np.clip((time[inside] - start) / (stop - start), 0.0, 1.0)
-                v[inside] = start_speed + (end_speed - start_speed) * _min_jerk(s)
-            start_speed = end_speed
-        return v
-
-
-@dataclass(kw_only=True)
-class Variation:
-    """Seeded cycle-to-cycle variation: standard deviations of smooth random processes (module docstring)."""
-
-    seed: int = 0
-    """Seed of the session's ``numpy.random.default_rng``."""
-    spacing: float = 1.5
-    """Time between random knots [s] (about one cycle)."""
-    period: float = 0.06
-    """Relative period (phase-rate) variation."""
-    amplitude: float = 0.10
-    """Relative amplitude variation (pump yaw, push distances, lift, swing)."""
-    stance_width: float = 0.015
-    """Stance half-width variation per skate [m]."""
-    fore_aft: float = 0.02
-    """Fore-aft foot offset variation [m]."""
-    pitch: float = 0.015
-    """Trunk pitch variation [rad]."""
-    roll_yaw: float = 0.01
-    """Trunk roll and yaw variation [rad]."""
-    height: float = 0.006
-    """Trunk height variation [m]."""
-    sway: float = 0.008
-    """Trunk horizontal sway [m] (what standing still looks like)."""
-    arm: float = 0.06
-    """Arm joint variation [rad] (shoulder pitch/roll, elbow)."""
-
-
-def _smooth_noise(rng: np.random.Generator, time: np.ndarray, spacing: float, sigma: float) -> np.ndarray:
-    """A C² random process [T]: natural cubic spline through N(0, sigma²) knots ``spacing`` apart."""
-    knots = np.arange(-spacing, time[-1] + 2.0 * spacing, spacing)
-    values = rng.normal(0.0, sigma, len(knots)) if sigma > 0.0 else np.zeros(len(knots))
-    return CubicSpline(knots, values, bc_type="natural")(time)
-
-
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    """3x² - 2x³ on [0, 1], clipped."""
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
-
-
-def _interp(v: np.ndarray, table: tuple[tuple[float, float], ...]) -> np.ndarray:
-    """Piecewise-linear lookup of ``table`` ((speed, value), ...) at speeds ``v``."""
-    xs, ys = zip(*table, strict=True)
-    return np.interp(v, xs, ys)
 
 
 def _geometry_table(knee_bend: float, skate: SkateParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -214,17 +116,17 @@ def synthesize_pump_session(params: PumpSessionParams, *, skate: SkateParams | N
     num = len(time)
     v = p.profile.speed(time)
     path_x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
-    noise = lambda sigma, spacing=var.spacing: _smooth_noise(rng, time, spacing, sigma)  # noqa: E731
-    phase = np.cumsum(2.0 * np.pi / _interp(v, p.period_table) * (1.0 + noise(var.period)) * dt)
-    pumping = _smoothstep(v / p.pump_speed)
+    noise = lambda sigma, spacing=var.spacing: smooth_noise(rng, time, spacing, sigma)  # noqa: E731
+    phase = np.cumsum(2.0 * np.pi / lookup(v, p.period_table) * (1.0 + noise(var.period)) * dt)
+    pumping = smoothstep(v / p.pump_speed)
     amp_scale = 1.0 + noise(var.amplitude)
-    psi = _interp(v, p.yaw_amplitude) * pumping * amp_scale * np.sin(phase)
+    psi = lookup(v, p.yaw_amplitude) * pumping * amp_scale * np.sin(phase)
 
     # Fore-aft offsets: a slow random stagger plus a scissor that follows the phase (skates roll along x).
     stagger = noise(var.fore_aft, 3.0 * var.spacing) + p.fore_aft_phase * pumping * np.sin(phase + 0.7)
     feet_x = np.stack([0.5 * stagger, -0.5 * stagger], axis=1)  # [T, 2] relative to the path
     u = v[:, None] + np.gradient(feet_x, dt, axis=0)  # forward world speed of each skate
-    half_width = 0.5 * _interp(v, p.stance_width)
+    half_width = 0.5 * lookup(v, p.stance_width)
     y_mid = np.stack([half_width + noise(var.stance_width), -(half_width + noise(var.stance_width))], axis=1)
     # Both skates open together (the hourglass): the left skate's yaw is +ψ when the right one's is -ψ.
     psi_feet = np.stack([psi, -psi], axis=1) + 0.1 * np.stack([noise(0.05), noise(0.05)], axis=1) * pumping[:, None]
@@ -242,16 +144,16 @@ def synthesize_pump_session(params: PumpSessionParams, *, skate: SkateParams | N
 
     leans, heights, x_offsets = _geometry_table(p.knee_bend, skate)
     opening = 0.5 * (1.0 - np.cos(phase))  # 0 closed, 1 widest
-    pitch = _interp(v, p.pitch_table) + p.pitch_phase * pumping * np.sin(phase) + noise(var.pitch)
+    pitch = lookup(v, p.pitch_table) + p.pitch_phase * pumping * np.sin(phase) + noise(var.pitch)
     roll, trunk_yaw = noise(var.roll_yaw), noise(var.roll_yaw)
-    height = (np.interp(pitch, leans, heights) + _interp(v, p.crouch_table)
+    height = (np.interp(pitch, leans, heights) + lookup(v, p.crouch_table)
               - p.pelvis_bob * pumping * amp_scale * opening + noise(var.height))
     trunk = np.stack([
         path_x + np.interp(pitch, leans, x_offsets) + 0.5 * (feet_x[:, 0] + feet_x[:, 1]) + noise(var.sway),
         0.5 * (feet_y[:, 0] + feet_y[:, 1]) + noise(var.sway),
         height,
     ], axis=-1)
-    arms = _arm_targets(noise, var, _interp(v, p.arm_swing) * amp_scale * np.sin(phase), symmetric=True)
+    arms = _arm_targets(noise, var, lookup(v, p.arm_swing) * amp_scale * np.sin(phase), symmetric=True)
     targets = _Targets(trunk, _trunk_rotation(pitch, roll, trunk_yaw), feet, yaw, arms)
     q_nominal = nominal_joint_pos(p.knee_bend, float(np.mean(pitch)))
     meta = {"gait": "pump", "profile": str(p.profile.plateaus), "seed": str(var.seed)}
@@ -355,7 +257,7 @@ def _push_foot(p: PushSessionParams, cycles: np.ndarray, v: np.ndarray, sign: fl
     count = last - first + 2
     rate = np.gradient(cycles, 1.0 / fps)  # cycles per second
     v_cycle = np.array([float(v[index == k].min()) for k in range(first, last + 1)] + [0.0])  # slowest
-    activities = _smoothstep(v_cycle / p.activity_speed)
+    activities = smoothstep(v_cycle / p.activity_speed)
     # A skate can only move sideways by rolling on a yawed heading or in the air: the glide position of cycle
     # k + 1 differs from cycle k's only as much as cycle k's swing lifts.
     steps = rng.normal(0.0, var.stance_width, count) * np.concatenate([[0.0], activities[:-1]])
@@ -369,10 +271,10 @@ def _push_foot(p: PushSessionParams, cycles: np.ndarray, v: np.ndarray, sign: fl
         activity = float(activities[k - first])
         t_push = t_push_phase / float(rate[rows].max())  # [s], shortest this cycle
         scale = activity * (1.0 + rng.normal(0.0, var.amplitude))
-        push_back = min(float(_interp(np.array(v_k), p.push_back_max)) * scale,
+        push_back = min(float(lookup(np.array(v_k), p.push_back_max)) * scale,
                         p.push_back_ratio * v_k * t_push / 1.5)
         lift_off_speed = v_k - 1.5 * push_back / t_push
-        dy = min(np.tan(float(_interp(np.array(v_k), p.toe_out))) * lift_off_speed * t_push / 1.5,
+        dy = min(np.tan(float(lookup(np.array(v_k), p.toe_out))) * lift_off_speed * t_push / 1.5,
                  p.push_out_max) * scale
         j = k - first
         push_end[j] = glide[j] + np.array([-push_back, sign * dy])
@@ -400,7 +302,7 @@ def _push_foot(p: PushSessionParams, cycles: np.ndarray, v: np.ndarray, sign: fl
     lift_off_yaw[j[lift_off_rows]] = yaw[lift_off_rows]
     # Near the ground (the first millimetres of the lift) the skate still rolls along its velocity; above
     # ``ROLLING_CLEARANCE`` the yaw is free and fades to 0 by touchdown.
-    near = (1.0 - _smoothstep(z[swinging] / ROLLING_CLEARANCE)) * _smoothstep(u[swinging] / 0.1)
+    near = (1.0 - smoothstep(z[swinging] / ROLLING_CLEARANCE)) * smoothstep(u[swinging] / 0.1)
     yaw[swinging] = near * yaw[swinging] + (1.0 - near) * lift_off_yaw[js] * (1.0 - _min_jerk(s_swing))
     return np.concatenate([pos, (foot_z + z)[:, None]], axis=-1), yaw
 
@@ -414,9 +316,9 @@ def synthesize_push_session(params: PushSessionParams, *, skate: SkateParams | N
     time = np.arange(int(round(p.profile.duration * p.fps)) + 1) * dt
     v = p.profile.speed(time)
     path_x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
-    noise = lambda sigma, spacing=var.spacing: _smooth_noise(rng, time, spacing, sigma)  # noqa: E731
-    cycles = np.cumsum(1.0 / _interp(v, p.period_table) * (1.0 + noise(var.period)) * dt) + 0.25
-    activity = _smoothstep(v / p.activity_speed)
+    noise = lambda sigma, spacing=var.spacing: smooth_noise(rng, time, spacing, sigma)  # noqa: E731
+    cycles = np.cumsum(1.0 / lookup(v, p.period_table) * (1.0 + noise(var.period)) * dt) + 0.25
+    activity = smoothstep(v / p.activity_speed)
     foot_z = skate.wheel_radius - skate.axle_z
     # Left glides while its cycle is in [0, 0.5); the right foot runs half a cycle later.
     offsets = (0.0, 0.5) if p.first_side == 0 else (0.5, 0.0)
@@ -431,17 +333,17 @@ def synthesize_push_session(params: PushSessionParams, *, skate: SkateParams | N
     push_wave = 0.5 * (1.0 + np.cos(4.0 * np.pi * (cycles + offsets[0] - 0.125)))  # 1 mid push, 2 per cycle
 
     leans, heights, x_offsets = _geometry_table(p.knee_bend, skate)
-    pitch = _interp(v, p.pitch_table) + p.pitch_phase * activity * (push_wave - 0.5) + noise(var.pitch)
+    pitch = lookup(v, p.pitch_table) + p.pitch_phase * activity * (push_wave - 0.5) + noise(var.pitch)
     roll = -0.03 * activity * np.sin(phase) + noise(var.roll_yaw)
     trunk_yaw = 0.03 * activity * np.sin(phase) + noise(var.roll_yaw)
-    height = (np.interp(pitch, leans, heights) + _interp(v, p.crouch_table) - p.push_dip * activity * push_wave
+    height = (np.interp(pitch, leans, heights) + lookup(v, p.crouch_table) - p.push_dip * activity * push_wave
               + noise(var.height))
     trunk = np.stack([
         path_x + np.interp(pitch, leans, x_offsets) + noise(var.sway),
         p.lateral_shift * activity * np.sin(phase) + noise(var.sway),
         height,
     ], axis=-1)
-    swing = _interp(v, p.arm_swing) * (1.0 + noise(var.amplitude)) * np.sin(phase)
+    swing = lookup(v, p.arm_swing) * (1.0 + noise(var.amplitude)) * np.sin(phase)
     arms = _arm_targets(noise, var, swing, symmetric=False)
     targets = _Targets(trunk, _trunk_rotation(pitch, roll, trunk_yaw), feet, np.stack(yaws, axis=1), arms)
     q_nominal = nominal_joint_pos(p.knee_bend, float(np.mean(pitch)))

@@ -38,7 +38,8 @@ def test_gmr_clip_mixes_with_synthesized_sessions(tmp_path, monkeypatch):
     import newton_skate.motion.build as build
     from newton_skate.motion.dataset import MotionDataset
     from newton_skate.motion.gmr import load_motion, write_gmr_pickle
-    from newton_skate.motion.sessions import PumpSessionParams, SpeedProfile, synthesize_pump_session
+    from newton_skate.motion.profile import SpeedProfile
+    from newton_skate.motion.sessions import PumpSessionParams, synthesize_pump_session
 
     session = synthesize_pump_session(PumpSessionParams(profile=SpeedProfile(plateaus=((0.0, 0.5), (0.3, 0.5)))))
     monkeypatch.setattr(build, "synthesized_clips", lambda gait: [session])  # one short session, not the full set

@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 
 from newton_skate.motion.kinematics import forward_kinematics
+from newton_skate.motion.profile import SpeedProfile, Variation
 from newton_skate.motion.sessions import (
     PumpSessionParams,
     PushSessionParams,
-    SpeedProfile,
-    Variation,
     mirror_clip,
     synthesize_pump_session,
     synthesize_push_session,

@@ -7,7 +7,8 @@ import pytest
 
 from newton_skate.motion.dataset import save_dataset
 from newton_skate.motion.process import process_clip
-from newton_skate.motion.sessions import PumpSessionParams, SpeedProfile, synthesize_pump_session
+from newton_skate.motion.profile import SpeedProfile
+from newton_skate.motion.sessions import PumpSessionParams, synthesize_pump_session
 from newton_skate.motion.stats import (
     ProbeSettings,
     _train_and_score,
