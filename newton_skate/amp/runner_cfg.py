@@ -69,14 +69,14 @@ class AMPCfg:
     separation grows with its step count: 20 steps of 1e-4 reached D(ref) - D(pi) = 10.5 in 25 iterations."""
     batch_size: int = 1024
     """Policy windows per D mini-batch, drawn from the replay buffer, plus as many reference windows (before: the
-    rollout / 4, 24576 at 4096 envs). 1024 and 4096 gave the same D(ref) - D(pi) curve (within 0.02), 1024 at a
-    quarter of the cost."""
+    rollout / 4, 24576 at 4096 envs). 1024 and 4096 gave the same D(ref) - D(pi) curve (within 0.05 over 13
+    iterations), 1024 at a quarter of the cost."""
     logit_reg_weight: float = 0.0
     """w_logit: w_logit ||W_out||^2 (output layer's weights) added to L_D (MimicKit: 0.01). Off: even 1.0 changed
-    D(ref) - D(pi) by < 1 % (D's scores grow through its hidden layers, ||W_out|| stays ~0.6)."""
+    D(ref) - D(pi) by < 1.5 % (D's scores grow through its hidden layers, ||W_out|| stays ~0.6)."""
     weight_decay: float = 0.0
     """Weight decay of D's hidden layers (weights and biases; HUSKY 1e-3, MimicKit 1e-4). Off: 1e-3 (and 1e-3 on the
-    output layer, as an L2 gradient under Adam) changed D(ref) - D(pi) by < 1 %."""
+    output layer, as an L2 gradient under Adam, with logit regularization 0.01) changed D(ref) - D(pi) by < 0.2 %."""
     output_weight_decay: float = 0.0
     """Weight decay of D's output layer (weights and bias; HUSKY 1e-1). Off, like ``weight_decay``."""
     replay_buffer_size: int = 1_000_000
