@@ -162,3 +162,14 @@ def test_sigterm_ends_a_command_like_ctrl_c(capsys):
         run_main(entry, [])
     assert exit_.value.code == 130
     assert capsys.readouterr().err.strip() == "interrupted"
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_cuda_devices_are_accepted_and_a_missing_index_is_named():
+    from newton_skate.cli import resolve_device
+
+    assert resolve_device("cuda") == "cuda:0" and resolve_device("cuda:0") == "cuda:0"
+    assert resolve_device(None) == "cuda:0"
+    with pytest.raises(CliError, match="cuda:0 to cuda:"):
+        resolve_device(f"cuda:{torch.cuda.device_count()}")
