@@ -274,10 +274,17 @@ class SkateEnv(VecEnv):
         wp.to_torch(self.buf.episode_time).copy_(steps.to(torch.float32) * self.dt)
 
     def get_observations(self) -> TensorDict:
-        """Return the current observation groups (torch views of the Warp buffers)."""
+        """Return a copy of the current observation groups.
+
+        A copy, not the zero-copy views of the Warp buffers: rsl-rl keeps the observation it acted on
+        (``PPO.act``) and stores it only after the next ``env.step`` (``process_env_step``), which overwrites the
+        buffers. With views, every stored observation was the *next* one, so PPO's old action distribution did not
+        match its own policy on the stored batch (KL 0.5 before the first gradient step), the adaptive schedule
+        pinned the learning rate at its 1e-5 floor and nothing was learned (tests/env/test_skate_env.py).
+        """
         b = self.buf
         return TensorDict(
-            {"policy": b.policy_obs_t, "critic": b.critic_obs_t, "amp": b.amp_obs_t},
+            {"policy": b.policy_obs_t.clone(), "critic": b.critic_obs_t.clone(), "amp": b.amp_obs_t.clone()},
             batch_size=[self.num_envs],
             device=self.device,
         )

@@ -35,14 +35,16 @@ def test_vecenv_contract_and_shapes(pump_env):
     assert set(f"Episode_Reward/{k}" for k in env.term_keys) <= set(extras["log"])
 
 
-def test_outputs_alias_warp_memory(pump_env):
+def test_observations_are_snapshots_rewards_stay_zero_copy(pump_env):
+    """rsl-rl stores the observation it acted on only after the next step: it must not change under it."""
     env, b = pump_env, pump_env.buf
     obs = env.get_observations()
-    assert obs["policy"].data_ptr() == b.policy_history.ptr
-    assert obs["critic"].data_ptr() == b.critic_obs.ptr
-    assert obs["amp"].data_ptr() == b.amp_window.ptr
-    _, rew, done, extras = env.step(torch.zeros(8, 21))
-    assert rew.data_ptr() == b.reward.ptr and done.data_ptr() == b.done.ptr
+    kept = {k: obs[k].clone() for k in ("policy", "critic", "amp")}
+    next_obs, rew, done, extras = env.step(0.3 * torch.randn(8, 21, generator=torch.Generator().manual_seed(1)))
+    for key, before in kept.items():
+        torch.testing.assert_close(obs[key], before, rtol=0, atol=0, msg=f"obs[{key!r}] changed under the next step")
+    assert not torch.equal(next_obs["policy"], kept["policy"])  # the step did produce new observations
+    assert rew.data_ptr() == b.reward.ptr and done.data_ptr() == b.done.ptr  # consumed before the next step
     assert extras["terminal_amp_obs"].data_ptr() == b.terminal_amp_window.ptr
 
 
