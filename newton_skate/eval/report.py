@@ -44,6 +44,14 @@ def _f(value, digits: int = 3) -> str:
     return f"{value:.{digits}f}"
 
 
+def _tilt(stats: dict) -> str:
+    """Torso tilt RMS in radians as the paper reports it, degrees in brackets ("0.132 (7.6°)")."""
+    deg = stats.get("tilt_rms_deg")
+    if deg is None or not math.isfinite(deg):
+        return "–"
+    return f"{math.radians(deg):.3f} ({deg:.1f}°)"
+
+
 def _pm(stats: dict, digits: int = 3) -> str:
     if stats.get("mean") is None:
         return "–"
@@ -72,14 +80,14 @@ def _sweep_section(results: dict) -> list[str]:
            f"{m0['stabilise_s']:.1f} s at zero, then a constant v_x; {m0['trials_per_command']} trials per command, "
            f"horizon {m0['horizon_s']:.1f} s. Errors over the moving part (after {m0['window_start_s']:.1f} s); "
            "foot separation = lateral left − right foot offset in the yaw frame.", ""]
-    header = ["engine", "v_cmd [m/s]", "completion", "duration [s]", "distance mean / max [m]", "tilt RMS [°]",
+    header = ["engine", "v_cmd [m/s]", "completion", "duration [s]", "distance mean / max [m]", "tilt RMS [rad] (°)",
               "e_v [m/s]", "e_ω [rad/s]", "foot sep. period [s]", "foot sep. amplitude [m]"]
     rows = []
     for engine, m in runs:
         for key, c in m["per_command"].items():
             rows.append([engine, key, _f(c["completion_rate"], 2), _f(c["duration"]["mean"], 1),
                          f"{_f(c['travel_distance']['mean'], 2)} / {_f(c['travel_distance']['max'], 2)}",
-                         _f(c["tilt_rms_deg"], 2), _f(c["e_v"]), _f(c["e_omega"]),
+                         _tilt(c), _f(c["e_v"]), _f(c["e_omega"]),
                          _f(c["foot_separation"]["period"]["mean"], 2),
                          _f(c["foot_separation"]["amplitude"]["mean"], 3)])
     return out + _table(header, rows)
@@ -108,10 +116,10 @@ def _long_horizon_section(results: dict) -> list[str]:
     out = ["## Pump Glide long horizon", "",
            f"{runs[0][1]['horizon_s']:.0f} s profile: 0.1 → 0.4 m/s, hold, back to zero; "
            f"{runs[0][1]['trials']} trials.", ""]
-    header = ["engine", "completion", "duration [s]", "travel distance [m]", "tilt RMS [°]", "e_v [m/s]",
+    header = ["engine", "completion", "duration [s]", "travel distance [m]", "tilt RMS [rad] (°)", "e_v [m/s]",
               "foot sep. period [s]", "foot sep. amplitude [m]"]
     rows = [[engine, _f(m["completion_rate"], 2), _pm(m["duration"], 1), _pm(m["travel_distance"], 2),
-             _f(m["tilt_rms_deg"], 2), _f(m["e_v"]), _f(m["foot_separation"]["period"], 2),
+             _tilt(m), _f(m["e_v"]), _f(m["foot_separation"]["period"], 2),
              _f(m["foot_separation"]["amplitude"])] for engine, m in runs]
     return out + _table(header, rows)
 
@@ -166,16 +174,15 @@ def _sim2sim_section(results: dict) -> list[str]:
                 cn = n["per_command"][key]
                 rows.append([protocol, key, f"{_f(cn['completion_rate'], 2)} / {_f(c['completion_rate'], 2)}",
                              f"{_f(cn['speed']['mean'])} / {_f(c['speed']['mean'])}",
-                             f"{_f(cn['e_v'])} / {_f(c['e_v'])}", f"{_f(cn['tilt_rms_deg'], 2)} / "
-                             f"{_f(c['tilt_rms_deg'], 2)}"])
+                             f"{_f(cn['e_v'])} / {_f(c['e_v'])}", f"{_tilt(cn)} / {_tilt(c)}"])
         elif "completion_rate" in m:
             rows.append([protocol, "–", f"{_f(n['completion_rate'], 2)} / {_f(m['completion_rate'], 2)}", "–",
                          f"{_f(n.get('e_v'))} / {_f(m.get('e_v'))}",
-                         f"{_f(n.get('tilt_rms_deg'), 2)} / {_f(m.get('tilt_rms_deg'), 2)}"])
+                         f"{_tilt(n)} / {_tilt(m)}"])
     out = ["## Sim2sim: Newton / MuJoCo", "",
            "Same policy and protocol; MuJoCo runs the exported ONNX with observations rebuilt from MuJoCo state "
            "following policy_contract.json only (newton_skate/eval/mujoco_runner.py). Cells: Newton / MuJoCo.", ""]
-    return out + _table(["protocol", "v_cmd [m/s]", "completion", "speed [m/s]", "e_v [m/s]", "tilt RMS [°]"], rows)
+    return out + _table(["protocol", "v_cmd [m/s]", "completion", "speed [m/s]", "e_v [m/s]", "tilt RMS [rad] (°)"], rows)
 
 
 def write_report(results: dict, out_dir: Path, figures: list[Path]) -> Path:
@@ -269,12 +276,13 @@ def figure_tilt(results: dict, path: Path) -> Path | None:
     fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.5))
     for engine, protocol, m in runs:
         cmd = [c["command"] for c in m["per_command"].values()]
-        a.plot(cmd, [c["tilt_rms_deg"] for c in m["per_command"].values()], marker="o", label=f"{protocol} ({engine})")
+        a.plot(cmd, [np.radians(c["tilt_rms_deg"]) for c in m["per_command"].values()], marker="o",
+               label=f"{protocol} ({engine})")
     engine, protocol, m = runs[0]
     for key, c in m["per_command"].items():
         b.plot(c["example"]["time"], c["example"]["tilt_deg"], lw=1, label=f"{key} m/s")
     a.set_xlabel("commanded v_x [m/s]")
-    a.set_ylabel("torso tilt RMS [°]")
+    a.set_ylabel("torso tilt RMS [rad]")
     a.legend(fontsize=8)
     b.set_xlabel("time [s]")
     b.set_ylabel(f"tilt [°] ({protocol}, {engine})")

@@ -101,6 +101,7 @@ def test_push_velocity_reduction_has_closed_form_metrics():
         assert c["speed"]["mean"] == pytest.approx(v + SPEED_OFFSET, abs=1e-9)
         assert c["speed"]["std"] == pytest.approx(0.0, abs=1e-9)
         assert c["tilt_rms_deg"] == pytest.approx(math.degrees(ROLL), rel=1e-6)
+        assert c["tilt_rms_rad"] == pytest.approx(ROLL, rel=1e-6)
     # trial 1 (the second trial of the first command) falls at step 100
     first = m["per_command"]["0.10"]
     assert first["completion_rate"] == 0.5

@@ -47,3 +47,11 @@ def test_report_verb_redraws_from_metrics_json(tmp_path):
 def test_mjcf_verb_writes_a_loadable_model(tmp_path):
     mjcf(tmp_path / "t1.xml", "sphere")
     assert mujoco.MjModel.from_xml_path(str(tmp_path / "t1.xml")).njnt == 32
+
+
+def test_tilt_is_reported_in_radians_with_degrees_in_brackets():
+    from newton_skate.eval.report import _tilt
+
+    assert _tilt({"tilt_rms_deg": 7.5631}) == "0.132 (7.6°)"  # the paper's 0.132 rad long-horizon tilt
+    assert _tilt({"tilt_rms_deg": float("nan")}) == "–"
+    assert _tilt({}) == "–"
