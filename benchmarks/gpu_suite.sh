@@ -54,7 +54,7 @@ stamp "kernel cache $cache_dir: $(find "$cache_dir" -type f 2>/dev/null | wc -l)
 # option sets measured at 4096 worlds, slices:9, right after its default row (each compared with it), most
 # promising first: one change at a time. Simulator-only sets skip training (their effect is on the env step).
 variants=(
-  "solver_iterations=5 ls_iterations=10 train_iterations=0"
+  "solver_iterations=10 ls_iterations=20 train_iterations=0"
   "ground_contacts=wheels nconmax=144 njmax=766 train_iterations=0"
   "njmax=622 train_iterations=0"
   "num_mini_batches=2"
@@ -64,7 +64,7 @@ variants=(
   "tolerance=1e-5 train_iterations=0"
 )
 if [ "$tiny" = 1 ]; then
-  variants=("solver_iterations=5 ls_iterations=10 train_iterations=0" "ground_contacts=wheels train_iterations=0"
+  variants=("solver_iterations=10 ls_iterations=20 train_iterations=0" "ground_contacts=wheels train_iterations=0"
             "num_mini_batches=2 disc_updates=2 fused_adam=true")
 fi
 

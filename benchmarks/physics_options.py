@@ -32,7 +32,7 @@ import warp as wp
 
 OPTION_SETS = (
     "defaults",
-    "solver_iterations=5 ls_iterations=10",
+    "solver_iterations=10 ls_iterations=20",
     "solver_iterations=3 ls_iterations=5",
     "tolerance=1e-5",
     "cone=elliptic",

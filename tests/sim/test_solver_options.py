@@ -12,7 +12,7 @@ def test_solver_options_reach_mujoco_warp():
     default = SkateSimulator(SimConfig(num_worlds=1, wheel_model="sphere", device="cpu"))
     opt = default.solver.mjw_model.opt
     assert not int(opt.disableflags) & int(mjw.DisableBit.WARMSTART)
-    assert (opt.iterations, opt.ls_iterations) == (10, 20)
+    assert (opt.iterations, opt.ls_iterations) == (5, 10)  # halved from mjlab's 10 / 20: benchmarks/README.md
     assert int(opt.solver) == int(mjw.SolverType.NEWTON) and int(opt.cone) == int(mjw.ConeType.PYRAMIDAL)
 
     cfg = SimConfig(num_worlds=1, wheel_model="sphere", device="cpu", solver_iterations=4, ls_iterations=6,
