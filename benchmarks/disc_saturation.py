@@ -34,7 +34,8 @@ import torch
 import tyro
 
 OLD_BATCH = -1
-"""``batch_size`` placeholder: the rollout size // 4, as D's mini-batches were sized before (PPO's 4 mini-batches)."""
+"""Sentinel ``batch_size`` of the "old" preset, resolved at run time to the rollout size // 4 (how D's mini-batches
+were sized before: PPO's 4 mini-batches)."""
 
 PRESETS: dict[str, dict] = {
     "old": {"optimizer": "adam", "num_updates_per_iteration": 20, "batch_size": OLD_BATCH, "learning_rate": 1e-4,
