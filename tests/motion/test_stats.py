@@ -50,8 +50,10 @@ def test_largest_gap_hand_checked():
 
 
 def test_separation_scores_hand_checked():
-    assert separation_scores(np.array([2.0, 3.0]), np.array([-1.0, -2.0])) == pytest.approx(
-        {"accuracy": 1.0, "auc": 1.0, "test_windows": [2, 2]})
+    # pytest.approx takes no nested containers (pytest >= 9.2): the window counts are compared exactly.
+    scores = separation_scores(np.array([2.0, 3.0]), np.array([-1.0, -2.0]))
+    assert scores.pop("test_windows") == [2, 2]
+    assert scores == pytest.approx({"accuracy": 1.0, "auc": 1.0})
     assert separation_scores(np.array([-1.0, -2.0]), np.array([2.0, 3.0]))["auc"] == 0.0
     # a = (1, 3), b = (2, 4): pairs a > b are (3 > 2) only, 1 of 4
     assert separation_scores(np.array([1.0, 3.0]), np.array([2.0, 4.0]))["auc"] == pytest.approx(0.25)
