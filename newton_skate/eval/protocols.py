@@ -141,6 +141,8 @@ def _group_stats(traces: Traces, rows: np.ndarray, window: np.ndarray) -> dict:
     lateral = [metrics.oscillation(d["foot_lateral"][i][mask[i]], traces.dt) for i in range(len(rows))]
     return {
         "trials": int(len(rows)),
+        # such a trial adds nothing to the window statistics below (NaN when no trial reached the window)
+        "fell_before_window": _fell_before_window(first, mask),
         "completion_rate": metrics.completion_rate(first),
         "duration": metrics.summary(duration),
         "travel_distance": metrics.summary(distance),
@@ -157,6 +159,11 @@ def _group_stats(traces: Traces, rows: np.ndarray, window: np.ndarray) -> dict:
         "termination_reasons": {str(int(r)): int(np.sum(traces.termination_reason[rows] == r))
                                 for r in np.unique(traces.termination_reason[rows]) if r != 0},
     }
+
+
+def _fell_before_window(first_termination: np.ndarray, mask: np.ndarray) -> int:
+    """Trials that terminated without one alive sample in the statistics window (``mask [trial, T]``)."""
+    return int(np.sum((first_termination >= 0) & ~mask.any(axis=1)))
 
 
 def _example_series(traces: Traces, row: int) -> dict:
@@ -275,6 +282,7 @@ def push_support(engine: Engine, options: ProtocolOptions) -> dict:
         "command": ROBUSTNESS_SPEED,
         "trials": trials,
         "window_start_s": (STABILISE_TIME + PUSH_STABLE_DELAY) * options.time_scale,
+        "fell_before_window": _fell_before_window(traces.first_termination, alive & window[None]),
         "completion_rate": metrics.completion_rate(traces.first_termination),
         "single_support_duration": metrics.summary(np.array([p["support"]["mean_duration"] for p in per_trial])),
         "single_support_fraction": metrics.summary(np.array([p["support"]["fraction"] for p in per_trial])),

@@ -58,6 +58,34 @@ def _pm(stats: dict, digits: int = 3) -> str:
     return f"{_f(stats.get('mean'), digits)} ± {_f(stats.get('std'), digits)}"
 
 
+def _trials(count: int) -> str:
+    """``1 trial`` / ``16 trials`` (the CPU smoke size runs one trial per command)."""
+    return f"{count} trial{'' if count == 1 else 's'}"
+
+
+def _num(value) -> float:
+    """A metric as a float for plotting: None (a NaN in metrics.json, e.g. no trial reached the window) → NaN."""
+    return float("nan") if value is None else float(value)
+
+
+def _fell(stats: dict) -> str:
+    """Trials that fell before the statistics window ("–" in a metrics.json written before it was counted)."""
+    return "–" if stats.get("fell_before_window") is None else f"{stats['fell_before_window']}"
+
+
+def _fell_note(runs: list[tuple[str, dict]]) -> list[str]:
+    """One sentence per engine saying how many trials fell before the window (nothing when none did)."""
+    lines = []
+    for engine, m in runs:
+        groups = list(m["per_command"].values()) if "per_command" in m else [m]
+        fell = sum(g.get("fell_before_window") or 0 for g in groups)
+        total = sum(g["trials"] for g in groups)
+        if fell:
+            lines.append(f"{engine}: {fell} of {_trials(total)} fell before the window; "
+                         "the window statistics use the trials that reached it (– where none did).")
+    return lines + [""] if lines else []
+
+
 def _engines_with(results: dict, protocol: str) -> list[tuple[str, dict]]:
     return [(name, runs[protocol]) for name, runs in results["engines"].items() if protocol in runs]
 
@@ -77,11 +105,12 @@ def _sweep_section(results: dict) -> list[str]:
         return []
     m0 = runs[0][1]
     out = ["## Pump Glide velocity sweep", "",
-           f"{m0['stabilise_s']:.1f} s at zero, then a constant v_x; {m0['trials_per_command']} trials per command, "
+           f"{m0['stabilise_s']:.1f} s at zero, then a constant v_x; {_trials(m0['trials_per_command'])} per command, "
            f"horizon {m0['horizon_s']:.1f} s. Errors over the moving part (after {m0['window_start_s']:.1f} s); "
            "foot separation = lateral left − right foot offset in the yaw frame.", ""]
     header = ["engine", "v_cmd [m/s]", "completion", "duration [s]", "distance mean / max [m]", "tilt RMS [rad] (°)",
-              "e_v [m/s]", "e_ω [rad/s]", "foot sep. period [s]", "foot sep. amplitude [m]"]
+              "e_v [m/s]", "e_ω [rad/s]", "foot sep. period [s]", "foot sep. amplitude [m]",
+              f"fell before the window (of {m0['trials_per_command']})"]
     rows = []
     for engine, m in runs:
         for key, c in m["per_command"].items():
@@ -89,8 +118,8 @@ def _sweep_section(results: dict) -> list[str]:
                          f"{_f(c['travel_distance']['mean'], 2)} / {_f(c['travel_distance']['max'], 2)}",
                          _tilt(c), _f(c["e_v"]), _f(c["e_omega"]),
                          _f(c["foot_separation"]["period"]["mean"], 2),
-                         _f(c["foot_separation"]["amplitude"]["mean"], 3)])
-    return out + _table(header, rows)
+                         _f(c["foot_separation"]["amplitude"]["mean"], 3), _fell(c)])
+    return out + _table(header, rows) + _fell_note(runs)
 
 
 def _push_velocity_section(results: dict) -> list[str]:
@@ -99,14 +128,15 @@ def _push_velocity_section(results: dict) -> list[str]:
         return []
     m0 = runs[0][1]
     out = ["## Push Glide forward velocity response", "",
-           f"Paper's table layout. {m0['trials_per_command']} trials per command, {m0['horizon_s']:.1f} s each; "
+           f"Paper's table layout. {_trials(m0['trials_per_command'])} per command, {m0['horizon_s']:.1f} s each; "
            f"statistics from {m0['window_start_s']:.1f} s (8 s after command onset) to the end, on the filtered "
            "forward speed v^f = 0.9 v^f + 0.1 v^yaw.", ""]
     header = ["engine", "v_cmd [m/s]", "actual speed [m/s]", "e_v [m/s]", "e_ω [rad/s]", "survival time [s]",
-              "completion"]
+              "completion", f"fell before the window (of {m0['trials_per_command']})"]
     rows = [[engine, key, _pm(c["speed"]), _f(c["e_v"]), _f(c["e_omega"]), _pm(c["duration"], 2),
-             _f(c["completion_rate"], 2)] for engine, m in runs for key, c in m["per_command"].items()]
-    return out + _table(header, rows)
+             _f(c["completion_rate"], 2), _fell(c)]
+            for engine, m in runs for key, c in m["per_command"].items()]
+    return out + _table(header, rows) + _fell_note(runs)
 
 
 def _long_horizon_section(results: dict) -> list[str]:
@@ -115,7 +145,7 @@ def _long_horizon_section(results: dict) -> list[str]:
         return []
     out = ["## Pump Glide long horizon", "",
            f"{runs[0][1]['horizon_s']:.0f} s profile: 0.1 → 0.4 m/s, hold, back to zero; "
-           f"{runs[0][1]['trials']} trials.", ""]
+           f"{_trials(runs[0][1]['trials'])}.", ""]
     header = ["engine", "completion", "duration [s]", "travel distance [m]", "tilt RMS [rad] (°)", "e_v [m/s]",
               "foot sep. period [s]", "foot sep. amplitude [m]"]
     rows = [[engine, _f(m["completion_rate"], 2), _pm(m["duration"], 1), _pm(m["travel_distance"], 2),
@@ -129,17 +159,17 @@ def _support_section(results: dict) -> list[str]:
     if not runs:
         return []
     out = ["## Push Glide support-phase timing", "",
-           f"v_x = {runs[0][1]['command']} m/s, {runs[0][1]['trials']} trials, window from "
+           f"v_x = {runs[0][1]['command']} m/s, {_trials(runs[0][1]['trials'])}, window from "
            f"{runs[0][1]['window_start_s']:.1f} s. A skate is in contact when any of its wheels is.", ""]
     header = ["engine", "single-support duration [s]", "single-support share", "double-support share",
               "alternation", "fore-aft period [s]", "fore-aft amplitude [m]", "left foot ahead", "roll RMS [°]",
-              "pitch RMS [°]"]
+              "pitch RMS [°]", f"fell before the window (of {runs[0][1]['trials']})"]
     rows = [[engine, _pm(m["single_support_duration"], 2), _pm(m["single_support_fraction"], 2),
              _pm(m["double_support_fraction"], 2), _pm(m["alternation"], 2), _pm(m["fore_aft_period"], 2),
              _pm(m["fore_aft_amplitude"]), _pm(m["left_ahead_fraction"], 2), _f(m["roll_rms_deg"], 2),
-             _f(m["pitch_rms_deg"], 2)]
+             _f(m["pitch_rms_deg"], 2), _fell(m)]
             for engine, m in runs]
-    return out + _table(header, rows)
+    return out + _table(header, rows) + _fell_note(runs)
 
 
 def _robustness_section(results: dict) -> list[str]:
@@ -150,7 +180,7 @@ def _robustness_section(results: dict) -> list[str]:
     out = ["## Robustness (beyond the paper)", "",
            f"Completion rate at v_x = {m0['command']} m/s over wheel–ground friction × push level (uniform random "
            f"xy trunk velocity kick in ±level at {', '.join(f'{t:.1f}' for t in m0['push_times_s'])} s); "
-           f"{m0['trials_per_cell']} trials per cell, {m0['horizon_s']:.1f} s.", ""]
+           f"{_trials(m0['trials_per_cell'])} per cell, {m0['horizon_s']:.1f} s.", ""]
     header = ["engine", "friction", *[f"push ±{lv} m/s" for lv in m0["push_levels"]]]
     rows = []
     for engine, m in runs:
@@ -182,7 +212,8 @@ def _sim2sim_section(results: dict) -> list[str]:
     out = ["## Sim2sim: Newton / MuJoCo", "",
            "Same policy and protocol; MuJoCo runs the exported ONNX with observations rebuilt from MuJoCo state "
            "following policy_contract.json only (newton_skate/eval/mujoco_runner.py). Cells: Newton / MuJoCo.", ""]
-    return out + _table(["protocol", "v_cmd [m/s]", "completion", "speed [m/s]", "e_v [m/s]", "tilt RMS [rad] (°)"], rows)
+    header = ["protocol", "v_cmd [m/s]", "completion", "speed [m/s]", "e_v [m/s]", "tilt RMS [rad] (°)"]
+    return out + _table(header, rows)
 
 
 def write_report(results: dict, out_dir: Path, figures: list[Path]) -> Path:
@@ -276,7 +307,8 @@ def figure_tilt(results: dict, path: Path) -> Path | None:
     fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.5))
     for engine, protocol, m in runs:
         cmd = [c["command"] for c in m["per_command"].values()]
-        a.plot(cmd, [np.radians(c["tilt_rms_deg"]) for c in m["per_command"].values()], marker="o",
+        # NaN (no point) for a command whose trials all fell before the window
+        a.plot(cmd, [np.radians(_num(c["tilt_rms_deg"])) for c in m["per_command"].values()], marker="o",
                label=f"{protocol} ({engine})")
     engine, protocol, m = runs[0]
     for key, c in m["per_command"].items():
@@ -366,6 +398,17 @@ def figure_long_horizon(results: dict, path: Path) -> Path | None:
     return _save(fig, path)
 
 
+def label_colour(rgba: tuple[float, ...]) -> str:
+    """Black on a light cell, white on a dark one (white on viridis' yellow end is unreadable).
+
+    Relative luminance of the sRGB colour (WCAG 2.x): 0.2126 R + 0.7152 G + 0.0722 B of the linearised channels;
+    above 0.179 black has the higher contrast ratio.
+    """
+    linear = [c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in rgba[:3]]
+    luminance = 0.2126 * linear[0] + 0.7152 * linear[1] + 0.0722 * linear[2]
+    return "black" if luminance > 0.179 else "white"
+
+
 def figure_robustness(results: dict, path: Path) -> Path | None:
     """Completion heat map over friction × push level (one panel per engine)."""
     import matplotlib.pyplot as plt
@@ -385,7 +428,8 @@ def figure_robustness(results: dict, path: Path) -> Path | None:
         ax.set_title(f"completion ({engine})", fontsize=9)
         for i in range(grid.shape[0]):
             for j in range(grid.shape[1]):
-                ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", color="w", fontsize=8)
+                ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=8,
+                        color=label_colour(image.cmap(image.norm(grid[i, j]))))
         fig.colorbar(image, ax=ax)
     return _save(fig, path)
 
