@@ -1,8 +1,9 @@
 """Actions → PD targets, and the simulator's 23-joint state → the 21 controlled joints the task kernels use.
 
-Action convention (docs/rewards.md, gait configs): ``target_j = default_j + scale_j · clip(a_j, ±clip)`` for the
-21 controlled joints (``t1.CONTROLLED_JOINTS``); the two head joints are held at their default. A world whose
-action row contains NaN or ±inf gets a zero action (its default pose) this step and is flagged in
+Action convention (docs/rewards.md, gait configs): ``target_j = centre_j + scale_j · clip(a_j, ±clip)`` for the
+21 controlled joints (``t1.CONTROLLED_JOINTS``), ``centre = default + ActionCfg.offset``; the two head joints are
+held at their centre (= default). A world whose action row contains NaN or ±inf gets a zero action (its centre
+pose) this step and is flagged in
 ``nonfinite_action [W]``; the env terminates it with reason NON_FINITE, so it never poisons other worlds.
 """
 
@@ -18,7 +19,7 @@ NUM_BODY_JOINTS = 23
 def apply_actions_kernel(
     raw_actions: wp.array2d[float],
     action_scale: wp.array[float],
-    default_joint_pos: wp.array[float],
+    action_centre: wp.array[float],
     controlled_index: wp.array[wp.int32],
     clip: float,
     # outputs
@@ -33,7 +34,7 @@ def apply_actions_kernel(
         if not wp.isfinite(raw_actions[world, j]):
             finite = False
     for i in range(NUM_BODY_JOINTS):
-        joint_target[world, i] = default_joint_pos[i]
+        joint_target[world, i] = action_centre[i]
     for j in range(NUM_CONTROLLED_JOINTS):
         prev_actions[world, j] = actions[world, j]
         a = float(0.0)
@@ -41,7 +42,7 @@ def apply_actions_kernel(
             a = wp.clamp(raw_actions[world, j], -clip, clip)
         actions[world, j] = a
         i = controlled_index[j]
-        joint_target[world, i] = default_joint_pos[i] + action_scale[j] * a
+        joint_target[world, i] = action_centre[i] + action_scale[j] * a
     nonfinite_action[world] = wp.where(finite, 0, 1)
 
 

@@ -50,7 +50,7 @@ class ReferenceMotion:
     amp_windows: wp.array3d[float]
     """[N, window length, frame size], oldest frame first."""
     num_windows: int
-    """0: no dataset (every reset uses the default crouch)."""
+    """Number of start candidates (``speed_order``'s length); 0: no dataset (every reset uses the default crouch)."""
 
 
 @wp.struct
@@ -127,11 +127,17 @@ def make_reference_motion(dataset, device) -> ReferenceMotion:
     if not np.all(np.isfinite(speed)):
         raise ValueError(f"motion dataset {dataset.source!r}: non-finite forward speed in {np.sum(~np.isfinite(speed))}"
                          " windows")
-    order = np.argsort(speed, kind="stable").astype(np.int32)
+    # starts only from the windows the dataset marks as trackable (MotionDataset.start_windows), if it marks any
+    starts = getattr(dataset, "start_windows", None)
+    candidates = np.arange(len(speed)) if starts is None else starts.detach().cpu().numpy().astype(np.int64)
+    if len(candidates) == 0 or candidates.min() < 0 or candidates.max() >= len(speed):
+        raise ValueError(f"motion dataset {dataset.source!r}: start_windows must be non-empty indices into its "
+                         f"{len(speed)} windows")
+    order = candidates[np.argsort(speed[candidates], kind="stable")].astype(np.int32)
     motion.speed_order = wp.array(order, dtype=wp.int32, device=device)
     motion.sorted_speed = wp.array(speed[order], dtype=float, device=device)
     motion.amp_windows = wp.from_torch(dataset.amp_windows.view(-1, AMP_WINDOW_LENGTH, AMP_FRAME_SIZE).contiguous())
-    motion.num_windows = int(dataset.num_windows)
+    motion.num_windows = len(order)
     return motion
 
 

@@ -120,7 +120,7 @@ def test_action_ranges_are_the_gaits_own_and_match_its_dataset(gait):
     from newton_skate.tasks.action_ranges import RANGE_CEILING, RANGE_FLOOR, action_ranges_from_dataset
 
     cfg = GAITS[gait]()
-    derived = action_ranges_from_dataset(REPO_ROOT / cfg.amp.motion_file)
+    derived = action_ranges_from_dataset(REPO_ROOT / cfg.amp.motion_file, offsets=cfg.actions.offset)
     assert cfg.actions.action_scale == pytest.approx(derived), "rerun python -m newton_skate.tasks.action_ranges"
     assert all(RANGE_FLOOR <= s <= RANGE_CEILING for s in cfg.actions.action_scale)
     others = [GAITS[g]().actions.action_scale for g in GAITS if g != gait]
@@ -144,3 +144,14 @@ def test_action_ranges_cover_the_reference_deviation(tmp_path):
     assert ranges["Left_Hip_Yaw"] == pytest.approx(0.1)  # unmoved joint: the floor
     with pytest.raises(FileNotFoundError, match="does not exist"):
         action_ranges_from_dataset(tmp_path / "missing.npz")
+
+
+def test_push_is_centred_on_its_reference_pose_and_pump_on_the_crouch():
+    from newton_skate import REPO_ROOT
+    from newton_skate.tasks.action_ranges import action_offsets_from_dataset
+
+    push, pump = GAITS["push"](), GAITS["pump"]()
+    assert push.actions.offset == pytest.approx(action_offsets_from_dataset(REPO_ROOT / push.amp.motion_file))
+    hip = t1.CONTROLLED_JOINTS.index("Left_Hip_Pitch")
+    assert push.actions.offset[hip] < -0.4  # the push crouch is far deeper than the default's
+    assert pump.actions.offset is None and not any(pump.actions.offsets())

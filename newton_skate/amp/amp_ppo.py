@@ -66,6 +66,12 @@ ITERATION_STATISTICS = {
     "Reward/total_per_step": "w_task r_task + w_amp r_amp per env step (before PPO's time-out bootstrap)",
     "Reward/task_share": "Reward/task_weighted_per_step / Reward/total_per_step (0 when the total is 0)",
     "Reward/style_share": "Reward/style_weighted_per_step / Reward/total_per_step (0 when the total is 0)",
+    "PPO/kl_first": "KL(old || new) of the first mini-batch, before any gradient step (0 unless the rollout's stored "
+                    "observations or actions do not match the policy that acted)",
+    "PPO/kl_last": "KL of the update's last mini-batch (after all but its own gradient step)",
+    "PPO/kl_mean": "mean KL over the update's mini-batches",
+    "PPO/lr_min": "smallest learning rate the adaptive schedule used within the update",
+    "PPO/lr_max": "largest learning rate the adaptive schedule used within the update",
 }
 """Per-iteration statistics logged under their own names (not as losses): key -> meaning."""
 
@@ -221,8 +227,9 @@ class AMPPPO(PPO):
                 " the env diverges from its first steps; check the simulation before training."
             )
         disc_terms = self.update_discriminator(num_kept).tolist()
-        loss_dict = super().update()
-        self.iteration_statistics = self._iteration_statistics(sums.tolist(), disc_terms)
+        with self._recording_kl() as kl_trace:
+            loss_dict = super().update()
+        self.iteration_statistics = self._iteration_statistics(sums.tolist(), disc_terms) | kl_trace.statistics()
         loss_dict["discriminator"], loss_dict["discriminator_grad_penalty"] = disc_terms[0], disc_terms[3]
         if self._step_log is not None:
             self._step_log.update(self.iteration_statistics)
@@ -231,6 +238,14 @@ class AMPPPO(PPO):
         self._rollout_steps = 0
         self._step_log = None
         return loss_dict
+
+    def _recording_kl(self) -> _KLTrace:
+        """A context in which the actor's KL calls (one per mini-batch, PPO's adaptive schedule) are recorded.
+
+        rsl-rl computes the KL only to adapt the learning rate and keeps no trace of it; the logged learning rate is
+        the one left after the last mini-batch, which reads 1e-5 even when the schedule rose within the update.
+        """
+        return _KLTrace(self)
 
     def _iteration_statistics(self, sums: list[float], disc_terms: list[float]) -> dict[str, float]:
         """Turn the rollout sums and D's terms (L_D, D_ref, D_pi, GP, ||W_out||) into :data:`ITERATION_STATISTICS`."""
@@ -372,3 +387,36 @@ class AMPPPO(PPO):
         super().broadcast_parameters()
         for tensor in self.discriminator.state_dict().values():
             torch.distributed.broadcast(tensor, src=0)
+
+
+class _KLTrace:
+    """Wraps ``alg.actor.get_kl_divergence`` for one update; see :meth:`AMPPPO._recording_kl`."""
+
+    def __init__(self, alg: PPO) -> None:
+        self.alg = alg
+        self.kl: list[torch.Tensor] = []
+        self.learning_rates: list[float] = []
+
+    def __enter__(self) -> _KLTrace:
+        actor, original = self.alg.actor, self.alg.actor.get_kl_divergence
+
+        def recording(old_params, new_params):
+            kl = original(old_params, new_params)
+            self.kl.append(kl.detach().mean())  # stays on the device: one host read after the update
+            self.learning_rates.append(float(self.alg.learning_rate))
+            return kl
+
+        actor.get_kl_divergence = recording
+        return self
+
+    def __exit__(self, *_) -> None:
+        del self.alg.actor.get_kl_divergence  # the instance attribute; the class method is back
+
+    def statistics(self) -> dict[str, float]:
+        """The ``PPO/kl_*`` and ``PPO/lr_*`` entries of :data:`ITERATION_STATISTICS` ({} without an adaptive KL)."""
+        if not self.kl:
+            return {}
+        kl = torch.stack(self.kl).float().cpu()
+        rates = self.learning_rates + [float(self.alg.learning_rate)]
+        return {"PPO/kl_first": float(kl[0]), "PPO/kl_last": float(kl[-1]), "PPO/kl_mean": float(kl.mean()),
+                "PPO/lr_min": min(rates), "PPO/lr_max": max(rates)}

@@ -12,7 +12,9 @@ import json
 from newton_skate.kernels import observations
 from newton_skate.robot import t1
 
-CONTRACT_VERSION = 1
+CONTRACT_VERSION = 2
+"""2: ``action.offset`` is the action centre (default + ``ActionCfg.offset``), ``observation.joint_pos_reference``
+the crouch the joint_pos term is relative to (version 1 had both equal to the default crouch)."""
 
 
 def policy_contract(env) -> dict:
@@ -20,6 +22,7 @@ def policy_contract(env) -> dict:
     cfg = env.cfg
     sim_cfg = env.sim.cfg
     defaults = t1.default_joint_pos()
+    centre = dict(zip(t1.JOINT_NAMES, (float(x) for x in env.action_centre), strict=True))
     return {
         "version": CONTRACT_VERSION,
         "gait": cfg.gait,
@@ -37,11 +40,12 @@ def policy_contract(env) -> dict:
                 "base_ang_vel": "trunk angular velocity in the trunk frame [rad/s]",
                 "projected_gravity": "gravity unit vector in the trunk frame",
                 "command": "(v_x, v_y, omega_z) in the yaw-aligned frame [m/s, rad/s]",
-                "joint_pos": "controlled joint positions minus default [rad]",
+                "joint_pos": "controlled joint positions minus joint_pos_reference (the default crouch) [rad]",
                 "joint_vel": "controlled joint velocities [rad/s]",
                 "last_action": "previous raw (clipped) action",
             },
             "velocity_filter_alpha": cfg.observations.filter_alpha,
+            "joint_pos_reference": [defaults[n] for n in t1.CONTROLLED_JOINTS],
         },
         "joints": {
             "controlled": list(t1.CONTROLLED_JOINTS),
@@ -49,11 +53,12 @@ def policy_contract(env) -> dict:
             "all": list(t1.JOINT_NAMES),
         },
         "action": {
-            "rule": "target = default + scale * clip(action, -clip, clip)",
+            "rule": "target = offset + scale * clip(action, -clip, clip); offset = the action centre, the pose a "
+                    "zero action commands (the default crouch + the gait's ActionCfg.offset)",
             "scale": list(cfg.actions.action_scale),
-            "offset": [defaults[n] for n in t1.CONTROLLED_JOINTS],
+            "offset": [centre[n] for n in t1.CONTROLLED_JOINTS],
             "clip": cfg.actions.clip,
-            "head_targets": [defaults[n] for n in t1.HEAD_JOINTS],
+            "head_targets": [centre[n] for n in t1.HEAD_JOINTS],
         },
         "pd_gains": {
             name: {"kp": t1.joint(name).stiffness, "kd": t1.joint(name).damping, "effort": t1.joint(name).effort}
@@ -70,7 +75,7 @@ def policy_contract(env) -> dict:
 
 
 def layout_signature(env) -> str:
-    """Hash of what a policy's input/output means: gait, obs terms + history, joint order, action scales."""
+    """Hash of what a policy's input/output means: gait, obs terms + history, joint order, action scales and centre."""
     cfg = env.cfg
     key = {
         "gait": cfg.gait,
@@ -79,4 +84,6 @@ def layout_signature(env) -> str:
         "joints": t1.CONTROLLED_JOINTS,
         "scale": list(cfg.actions.action_scale),
     }
+    if any(cfg.actions.offsets()):  # a centred gait; crouch-centred layouts keep their old signature
+        key["offset"] = list(cfg.actions.offsets())
     return hashlib.sha256(json.dumps(key, sort_keys=True, default=list).encode()).hexdigest()[:16]

@@ -133,6 +133,13 @@ class SkateEnv(VecEnv):
             raise ValueError(f"actions.action_scale needs {self.num_actions} values, got {scales.shape}")
         self._action_scale = wp.array(scales, dtype=float, device=dev)
         self._default_pos23 = wp.array(self.sim.default_joint_pos(), dtype=float, device=dev)
+        offsets = np.asarray(cfg.actions.offsets(), dtype=np.float32)
+        if offsets.shape != (self.num_actions,) or not np.all(np.isfinite(offsets)):
+            raise ValueError(f"actions.offset needs {self.num_actions} finite values, got {offsets}")
+        self.action_centre = self.sim.default_joint_pos().astype(np.float32)
+        """[23] T1 order: the PD targets of a zero action (default crouch + ``actions.offset``; head at default)."""
+        self.action_centre[CONTROLLED_INDEX] += offsets
+        self._action_centre23 = wp.array(self.action_centre, dtype=float, device=dev)
         self._controlled_index = wp.array(CONTROLLED_INDEX, dtype=wp.int32, device=dev)
         defaults21 = self.sim.default_joint_pos()[CONTROLLED_INDEX]
         lower = np.array([t1.joint(n).lower for n in t1.CONTROLLED_JOINTS], dtype=np.float32)
@@ -355,7 +362,7 @@ class SkateEnv(VecEnv):
             inputs=[
                 b.raw_actions,
                 self._action_scale,
-                self._default_pos23,
+                self._action_centre23,
                 self._controlled_index,
                 float(self.cfg.actions.clip),
             ],

@@ -7,10 +7,10 @@ MuJoCo state following the contract:
 - ``base_ang_vel``: MuJoCo's free-joint ``qvel[3:6]`` is already the angular velocity in the body (trunk) frame;
   ``qvel[0:3]`` is the trunk origin's linear velocity in the world frame (MuJoCo docs, "Floating objects").
 - ``projected_gravity``: R^T (0, 0, -1) with R from ``qpos[3:7]`` (MuJoCo quaternions are wxyz).
-- ``command``: (v_x, v_y, omega_z) as given; ``joint_pos`` minus the contract's action offsets (= defaults),
+- ``command``: (v_x, v_y, omega_z) as given; ``joint_pos`` minus the contract's ``joint_pos_reference`` (the crouch),
   ``joint_vel`` and ``last_action`` in the contract's controlled-joint order, resolved by joint name.
 - history: ``history_length`` frames, oldest first, refilled with the current frame at reset.
-Actions: target = offset + scale * clip(action, -clip, clip) (non-finite → 0, as the env), head joints held at
+Actions: target = offset + scale * clip(action, -clip, clip), offset = the action centre (non-finite → 0, as the env), head joints held at
 ``head_targets``; the MJCF's ``<position>`` gains are checked against the contract's ``pd_gains`` at load.
 
 Terminations mirror kernels/terminations.py (non-finite, base too low, tilt, fall-body ground contact) with the
@@ -74,6 +74,15 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
+def contract_targets(action_cfg: dict, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(clipped action, PD targets) [trial, 21] of raw policy outputs under a contract's ``action`` block: a
+    non-finite row acts as zero (the env does the same), target = offset (the action centre) + scale * action."""
+    scale, offset, clip = np.asarray(action_cfg["scale"]), np.asarray(action_cfg["offset"]), float(action_cfg["clip"])
+    finite = np.isfinite(raw).all(axis=1, keepdims=True)
+    action = np.where(finite, np.clip(raw, -clip, clip), 0.0).astype(np.float32)
+    return action, offset + scale * action
+
+
 class ContractObservation:
     """Builds the policy input ``[trial, frame_size * history]`` from MuJoCo state, following the contract only."""
 
@@ -97,7 +106,9 @@ class ContractObservation:
         joint_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.controlled]
         self.qpos_index = np.array([model.jnt_qposadr[j] for j in joint_ids])
         self.qvel_index = np.array([model.jnt_dofadr[j] for j in joint_ids])
-        self.offset = np.asarray(contract["action"]["offset"], dtype=np.float64)
+        # version 1 contracts had no reference: their action offset was the default crouch
+        self.joint_pos_reference = np.asarray(
+            contract["observation"].get("joint_pos_reference", contract["action"]["offset"]), dtype=np.float64)
         self.history = np.zeros((num_trials, self.history_length, self.frame_size), dtype=np.float32)
 
     def frame(self, qpos: np.ndarray, qvel: np.ndarray, command: np.ndarray, last_action: np.ndarray) -> np.ndarray:
@@ -107,7 +118,7 @@ class ContractObservation:
             "base_ang_vel": qvel[:, 3:6],
             "projected_gravity": rotate_inverse(quat, np.broadcast_to([0.0, 0.0, -1.0], (len(qpos), 3))),
             "command": command,
-            "joint_pos": qpos[:, self.qpos_index] - self.offset,
+            "joint_pos": qpos[:, self.qpos_index] - self.joint_pos_reference,
             "joint_vel": qvel[:, self.qvel_index],
             "last_action": last_action,
         }
@@ -229,7 +240,8 @@ class MujocoEngine:
 
         data = mujoco.MjData(model)
         all_joints = self.contract["joints"]["all"]
-        defaults = dict(zip(self.contract["joints"]["controlled"], self.contract["action"]["offset"], strict=True))
+        crouch = self.contract["observation"].get("joint_pos_reference", self.contract["action"]["offset"])
+        defaults = dict(zip(self.contract["joints"]["controlled"], crouch, strict=True))
         defaults |= dict(zip(self.contract["joints"]["held_at_default"], self.contract["action"]["head_targets"],
                              strict=True))
         qpos = model.qpos0.copy()
@@ -304,8 +316,7 @@ class MujocoEngine:
                 d.qpos[:] = self.given_state(m, given, i)
             mujoco.mj_forward(m, d)
         action_cfg = self.contract["action"]
-        scale, offset = np.asarray(action_cfg["scale"]), np.asarray(action_cfg["offset"])
-        clip, head = float(action_cfg["clip"]), np.asarray(action_cfg["head_targets"])
+        scale, head = np.asarray(action_cfg["scale"]), np.asarray(action_cfg["head_targets"])
         builder = ContractObservation(self.contract, models[0], n)
         last_action = np.zeros((n, len(scale)), dtype=np.float32)
         builder.reset(builder.frame(self._stack(datas, "qpos"), self._stack(datas, "qvel"), commands[:, 0],
@@ -323,9 +334,7 @@ class MujocoEngine:
                 for i, d in enumerate(datas):
                     d.qvel[:3] += kicks[step][i]
             (raw,) = self.session.run(None, {self.input_name: builder.observation()})
-            finite = np.isfinite(raw).all(axis=1, keepdims=True)
-            action = np.where(finite, np.clip(raw, -clip, clip), 0.0).astype(np.float32)
-            targets = offset + scale * action
+            action, targets = contract_targets(action_cfg, raw)
 
             def advance(i: int, step: int = step, targets: np.ndarray = targets) -> None:
                 m, d = models[i], datas[i]

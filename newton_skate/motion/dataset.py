@@ -137,6 +137,9 @@ class MotionDataset:
             """Root forward speed in the heading frame per frame [m/s], shape [T] (module docstring)."""
             self.window_forward_speed = self.frame_forward_speed[self.window_end]
             """Forward speed at each window's newest frame [m/s], shape [N]."""
+            self.start_windows = (torch.as_tensor(data["start_windows"].astype(np.int64), device=self.device)
+                                  if "start_windows" in data.files else None)
+            """Windows a reference-state start may use (those the physics pass found trackable), or None: all."""
         if self.joint_names != t1.JOINT_NAMES:
             raise ValueError(f"{path}: joint order {self.joint_names} differs from T1_serial; rebuild the dataset")
         # on the training device: drawing indices must not copy host memory (a hidden sync) every env step

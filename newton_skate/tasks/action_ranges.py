@@ -1,9 +1,10 @@
 """Gait-specific action ranges from the gait's reference motion: ``python -m newton_skate.tasks.action_ranges``.
 
 The paper scales the policy's joint targets "by gait-specific action ranges". Our rule (docs/decisions.md): the
-range of joint j is the largest deviation of the reference motion from the default crouch,
+range of joint j is the largest deviation of the reference motion from the action centre c_j (the default crouch,
+or for a gait centred on its reference, the crouch + the mean reference offset, ``action_offsets_from_dataset``),
 
-    scale_j = clip(ceil_to_step(max_t |q_ref,j(t) − q_default,j|), floor, ceiling)
+    scale_j = clip(ceil_to_step(max_t |q_ref,j(t) − c_j|), floor, ceiling)
 
 taken as the larger of each left/right pair (the robot is symmetric; a seeded clip need not be), so one unit of action (the actor's initial noise std) spans what the gait's demonstration uses of that joint.
 ``floor`` keeps balance authority on joints the demonstration hardly moves; ``ceiling`` keeps exploration noise
@@ -30,15 +31,11 @@ RANGE_STEP = 0.05
 """Ranges are rounded up to a multiple of this [rad] (stable under small dataset changes)."""
 
 
-def action_ranges_from_dataset(
-    path: str | Path, *, floor: float = RANGE_FLOOR, ceiling: float = RANGE_CEILING, step: float = RANGE_STEP
-) -> tuple[float, ...]:
-    """Return the action range of every controlled joint (``t1.CONTROLLED_JOINTS`` order) from a dataset ``.npz``.
+OFFSET_STEP = 0.01
+"""Action offsets are rounded to a multiple of this [rad]."""
 
-    Raises:
-        FileNotFoundError: ``path`` does not exist.
-        KeyError: the dataset lacks a controlled joint.
-    """
+
+def _controlled_joint_pos(path: str | Path) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"motion dataset {path} does not exist")
@@ -48,8 +45,36 @@ def action_ranges_from_dataset(
     missing = [n for n in t1.CONTROLLED_JOINTS if n not in names]
     if missing:
         raise KeyError(f"{path}: dataset has no joint(s) {missing}")
-    default = t1.default_joint_pos()
-    deviation = {n: float(np.abs(joint_pos[:, names.index(n)] - default[n]).max()) for n in t1.CONTROLLED_JOINTS}
+    return {n: joint_pos[:, names.index(n)] for n in t1.CONTROLLED_JOINTS}
+
+
+def action_offsets_from_dataset(path: str | Path, *, step: float = OFFSET_STEP) -> tuple[float, ...]:
+    """Return the action centre's offset from the default crouch per controlled joint: the mean reference pose
+    minus the crouch, rounded to ``step`` (docs/decisions.md, "Actions centred on the gait").
+
+    Raises:
+        FileNotFoundError: ``path`` does not exist.
+        KeyError: the dataset lacks a controlled joint.
+    """
+    joint_pos, default = _controlled_joint_pos(path), t1.default_joint_pos()
+    return tuple(round(round(float(joint_pos[n].mean() - default[n]) / step) * step, 4) + 0.0
+                 for n in t1.CONTROLLED_JOINTS)
+
+
+def action_ranges_from_dataset(
+    path: str | Path, *, offsets: tuple[float, ...] | None = None, floor: float = RANGE_FLOOR,
+    ceiling: float = RANGE_CEILING, step: float = RANGE_STEP,
+) -> tuple[float, ...]:
+    """Return the action range of every controlled joint (``t1.CONTROLLED_JOINTS`` order) from a dataset ``.npz``:
+    the largest deviation of the reference from the action centre (default crouch + ``offsets``, None: zeros).
+
+    Raises:
+        FileNotFoundError: ``path`` does not exist.
+        KeyError: the dataset lacks a controlled joint.
+    """
+    joint_pos, default = _controlled_joint_pos(path), t1.default_joint_pos()
+    offset = dict(zip(t1.CONTROLLED_JOINTS, offsets or (0.0,) * len(t1.CONTROLLED_JOINTS), strict=True))
+    deviation = {n: float(np.abs(joint_pos[n] - default[n] - offset[n]).max()) for n in t1.CONTROLLED_JOINTS}
     ranges = []
     for name in t1.CONTROLLED_JOINTS:
         mirror = name.replace("Left_", "Right_") if name.startswith("Left_") else name.replace("Right_", "Left_")
@@ -59,8 +84,8 @@ def action_ranges_from_dataset(
     return tuple(ranges)
 
 
-def write_ranges_into_config(gait: str, ranges: tuple[float, ...]) -> Path:
-    """Rewrite the ``<GAIT>_ACTION_RANGES`` tuple in ``newton_skate/tasks/<gait>_glide.py``; return the file."""
+def write_ranges_into_config(gait: str, ranges: tuple[float, ...], name: str = "ACTION_RANGES") -> Path:
+    """Rewrite the ``<GAIT>_<name>`` tuple in ``newton_skate/tasks/<gait>_glide.py``; return the file."""
     import re
 
     path = Path(__file__).with_name(f"{gait}_glide.py")
@@ -71,10 +96,10 @@ def write_ranges_into_config(gait: str, ranges: tuple[float, ...]) -> Path:
         + v[8] + ",  # waist\n    " + ", ".join(v[9:15]) + ",  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll\n    "
         + ", ".join(v[15:21]) + ",  # right leg\n)"
     )
-    pattern = re.compile(r"(" + gait.upper() + r"_ACTION_RANGES: tuple\[float, \.\.\.\] = )\(\n.*?\n\)", re.S)
+    pattern = re.compile(r"(" + gait.upper() + "_" + name + r": tuple\[float, \.\.\.\] = )\(\n.*?\n\)", re.S)
     new, count = pattern.subn(lambda m: m.group(1) + body, text)
     if count != 1:
-        raise ValueError(f"{path}: no {gait.upper()}_ACTION_RANGES tuple to rewrite")
+        raise ValueError(f"{path}: no {gait.upper()}_{name} tuple to rewrite")
     path.write_text(new, encoding="utf-8")
     return path
 
@@ -89,11 +114,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--write", action="store_true", help="store the ranges in newton_skate/tasks/<gait>_glide.py")
     args = parser.parse_args(argv)
     cfg = GAITS[args.gait]()
-    ranges = action_ranges_from_dataset(REPO_ROOT / cfg.amp.motion_file)
-    for name, value in zip(t1.CONTROLLED_JOINTS, ranges, strict=True):
-        print(f"{name:22s} {value:.2f}")
+    path = REPO_ROOT / cfg.amp.motion_file
+    # a gait centred on its reference (offset set in its config) gets a fresh centre; the crouch stays the crouch
+    offsets = action_offsets_from_dataset(path) if cfg.actions.offset is not None else None
+    ranges = action_ranges_from_dataset(path, offsets=offsets)
+    for k, (name, value) in enumerate(zip(t1.CONTROLLED_JOINTS, ranges, strict=True)):
+        print(f"{name:22s} range {value:.2f}" + (f"  offset {offsets[k]:+.2f}" if offsets else ""))
     print(repr(ranges))
     if args.write:
+        if offsets is not None:
+            write_ranges_into_config(args.gait, offsets, name="ACTION_OFFSET")
         print(f"wrote {write_ranges_into_config(args.gait, ranges)}")
 
 

@@ -72,7 +72,10 @@ def _default_action_scale() -> tuple[float, ...]:
 
 @dataclass(kw_only=True)
 class ActionCfg:
-    """Joint position targets: target_j = default_j + action_scale_j * action_j.
+    """Joint position targets: target_j = default_j + offset_j + action_scale_j * action_j.
+
+    ``default + offset`` is the action centre: the pose a zero action (a fresh actor's mean) commands
+    (docs/decisions.md, "Actions centred on the gait"). Observations stay relative to the default crouch.
 
     The actuated joints and their order are not configurable: they are the robot's ``t1.CONTROLLED_JOINTS`` (T1
     order without the head), which also fix the policy observation, the AMP frame and the motion datasets.
@@ -82,6 +85,13 @@ class ActionCfg:
     """Per-joint action range [rad per unit action], ``t1.CONTROLLED_JOINTS`` order."""
     clip: float = 10.0
     """Actions are clipped to [-clip, clip] before scaling."""
+    offset: tuple[float, ...] | None = None
+    """Action centre minus the default crouch per controlled joint [rad], ``t1.CONTROLLED_JOINTS`` order; None: the
+    crouch itself (all zero)."""
+
+    def offsets(self) -> tuple[float, ...]:
+        """``offset`` with None read as zeros (one value per controlled joint)."""
+        return self.offset if self.offset is not None else (0.0,) * len(t1.CONTROLLED_JOINTS)
 
 
 @dataclass(kw_only=True)

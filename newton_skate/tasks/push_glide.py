@@ -24,13 +24,25 @@ from newton_skate.tasks.common import (
 PUSH_ACTION_RANGES: tuple[float, ...] = (
     0.6, 0.1, 0.1, 0.1, 0.6, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
     0.1,  # waist
-    0.6, 0.5, 0.35, 0.6, 0.45, 0.4,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
-    0.6, 0.5, 0.35, 0.6, 0.45, 0.4,  # right leg
+    0.5, 0.45, 0.3, 0.5, 0.45, 0.4,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
+    0.5, 0.45, 0.3, 0.5, 0.45, 0.4,  # right leg
 )
 """Action range per controlled joint (t1.CONTROLLED_JOINTS order) [rad per unit action]: the largest deviation
-of the push reference motion from the default crouch (the larger of each left/right pair), rounded up
+of the push reference motion from the action centre (``PUSH_ACTION_OFFSET``) (the larger of each left/right pair), rounded up
 to 0.05, within [0.1, 0.6]
 (``python -m newton_skate.tasks.action_ranges --gait push`` recomputes it; tests check it matches the dataset)."""
+
+
+PUSH_ACTION_OFFSET: tuple[float, ...] = (
+    -0.01, 0.0, 0.0, 0.01, -0.01, 0.0, 0.0, -0.01,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
+    0.0,  # waist
+    -0.54, 0.03, 0.02, 0.23, 0.01, -0.02,  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll
+    -0.54, -0.03, -0.02, 0.23, 0.01, 0.02,  # right leg
+)
+"""Action centre minus the default crouch [rad] (t1.CONTROLLED_JOINTS order): the mean pose of the push reference
+motion, rounded to 0.01 rad. A zero action (a fresh actor's mean) then commands the gait's own crouch (hip pitch
+0.54 rad deeper, knees 0.23 rad more bent than the default), not a pose the Push starts jump out of
+(docs/decisions.md, "Actions centred on the gait"; ``python -m newton_skate.tasks.action_ranges --gait push``)."""
 
 
 @dataclass(kw_only=True)
@@ -87,7 +99,7 @@ def push_glide_cfg(*, evaluation: bool = False) -> PushGlideCfg:
         reward_params=RewardParamsCfg(
             sigma_lin_vel=0.5, sigma_ang_vel=0.25, pitch_target=0.3, pitch_tolerance=0.2
         ),
-        actions=ActionCfg(action_scale=PUSH_ACTION_RANGES),
+        actions=ActionCfg(action_scale=PUSH_ACTION_RANGES, offset=PUSH_ACTION_OFFSET),
         commands=CommandCfg(mode=CommandMode.PUSH_RESAMPLE, period=12.0, start_hold=0.0, stop_hold=0.0,
                             lin_vel_x=(0.0, 2.0), lin_vel_y=(0.0, 0.0), ang_vel_z=(-0.2, 0.2)),
         curricula=push_glide_curricula(),

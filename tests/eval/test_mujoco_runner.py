@@ -94,3 +94,24 @@ def test_mujoco_trials_end_only_on_fall_body_contacts():
     with pytest.raises(ValueError, match="not bodies of the MuJoCo model"):
         engine.terminations = TerminationSpec(fall_contact_bodies=("Tail",))
         engine._tables(model)
+
+
+@pytest.mark.parametrize("gait", ["pump", "push"])
+def test_contract_targets_equal_the_env_targets(gait):
+    """The deployment rule (contract offset = action centre) gives the env's PD targets for the same raw action;
+    Push is centred on its reference pose, so a runner that used the crouch as the offset fails here."""
+    from newton_skate.eval.mujoco_runner import contract_targets
+    from newton_skate.env.skate_env import CONTROLLED_INDEX
+
+    env = SkateEnv(GAITS[gait](evaluation=True), num_envs=3, device="cpu", seed=1)
+    contract = policy_contract(env)
+    raw = torch.tensor([[0.0] * env.num_actions, [0.7] * env.num_actions, [float("nan")] * env.num_actions])
+    env.step(raw)
+    env_targets = env.sim.buffers.joint_target.numpy()[:, CONTROLLED_INDEX]
+    _, targets = contract_targets(contract["action"], raw.numpy())
+    np.testing.assert_allclose(targets, env_targets, atol=1e-5)
+    np.testing.assert_allclose(targets[0], env.action_centre[CONTROLLED_INDEX], atol=1e-6)  # zero action: centre
+    np.testing.assert_allclose(targets[2], targets[0], atol=1e-6)  # non-finite acts as zero in both
+    if gait == "push":
+        crouch = np.asarray(contract["observation"]["joint_pos_reference"])
+        assert np.abs(targets[0] - crouch).max() > 0.5  # the hip pitch centre sits 0.54 rad from the crouch

@@ -1,0 +1,176 @@
+"""Can a fresh policy live? Three CPU probes of a gait's start states: ``python -m newton_skate.env.start_probes``.
+
+- ``zero_action``: every world starts from the gait's reference motion (as 80 % of training resets do) and gets a
+  zero action, i.e. what a fresh actor's mean commands: the PD targets sit at the action centre. Reported: the
+  fraction of worlds that fell within ``seconds``.
+- ``open_loop``: the same reference starts, each step commanding the next reference frame's joint positions
+  (perfect feed-forward, no feedback): can the physics hold what the dataset shows? Reported: the mean time up,
+  capped at ``seconds``, and the fraction that stayed up the whole time.
+- ``noise``: reset as in training (80 % reference starts), actions ~ N(0, std²) as the initial policy explores.
+  Reported: the mean length of the first episode of each world (capped at ``seconds``).
+
+Training's domain randomization and observation noise are on, as in a rollout. A world "falls" when its episode
+ends before ``seconds`` (the episodes are 12 s / 20 s long, so every early end is a termination).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from newton_skate import REPO_ROOT
+
+
+@dataclass(frozen=True)
+class StartProbe:
+    """One probe's result (module docstring)."""
+
+    gait: str
+    probe: str
+    worlds: int
+    seconds: float
+    fell: float
+    """Fraction of worlds whose first episode ended before ``seconds``."""
+    mean_up_seconds: float
+    """Mean first-episode length, capped at ``seconds`` [s]."""
+
+
+def make_probe_env(gait: str, *, num_envs: int, seed: int, reference_fraction: float, cfg=None,
+                   speed_tolerance: float = 0.05, all_windows: bool = False):
+    """A training-configured ``SkateEnv`` of ``gait`` on the CPU with its motion dataset (``all_windows``: starts
+    from every window, not only the dataset's ``start_windows``)."""
+    from newton_skate.env.skate_env import SkateEnv
+    from newton_skate.motion.dataset import MotionDataset
+    from newton_skate.tasks import GAITS
+
+    cfg = cfg or GAITS[gait]()
+    motion = MotionDataset(REPO_ROOT / cfg.amp.motion_file, device="cpu", seed=seed)
+    if all_windows:
+        motion.start_windows = None
+    return SkateEnv(cfg, num_envs=num_envs, device="cpu", seed=seed, motion=motion,
+                    reference_init_fraction=reference_fraction, reference_speed_tolerance=speed_tolerance)
+
+
+def action_for_targets(env, joint_pos23: torch.Tensor) -> torch.Tensor:
+    """The action whose PD targets are ``joint_pos23`` [W, 23] (T1 order) on the controlled joints."""
+    from newton_skate.env.skate_env import CONTROLLED_INDEX
+
+    centre = torch.as_tensor(env.action_centre[CONTROLLED_INDEX], dtype=torch.float32)
+    scale = torch.as_tensor(np.asarray(env.cfg.actions.action_scale), dtype=torch.float32)
+    return (joint_pos23[:, CONTROLLED_INDEX] - centre) / scale
+
+
+def _first_episode_seconds(env, steps: int, action_fn) -> np.ndarray:
+    """Step ``steps`` times with ``action_fn(step)``; the first-episode length of each world, capped [s]."""
+    up = np.full(env.num_envs, steps, dtype=np.int64)
+    alive = np.ones(env.num_envs, dtype=bool)
+    for k in range(steps):
+        _, _, done, _ = env.step(action_fn(k))
+        ended = done.cpu().numpy().astype(bool) & alive
+        up[ended] = k + 1
+        alive &= ~ended
+        if not alive.any():
+            break
+    return up * env.dt
+
+
+def probe_zero_action(gait: str, *, num_envs: int = 32, seconds: float = 2.0, seed: int = 0, cfg=None) -> StartProbe:
+    """Reference starts under zero actions (module docstring)."""
+    env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=1.0, cfg=cfg)
+    steps = int(round(seconds / env.dt))
+    zeros = torch.zeros(num_envs, env.num_actions)
+    up = _first_episode_seconds(env, steps, lambda k: zeros)
+    env.close()
+    return StartProbe(gait, "zero_action", num_envs, seconds, float(np.mean(up < seconds - 1e-6)), float(up.mean()))
+
+
+def probe_open_loop(gait: str, *, num_envs: int = 32, seconds: float = 3.0, seed: int = 0, cfg=None) -> StartProbe:
+    """Reference starts tracking the reference frame by frame, open loop (module docstring)."""
+    env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=1.0, cfg=cfg)
+    up = _open_loop_seconds(env, seconds)
+    env.close()
+    return StartProbe(gait, "open_loop", num_envs, seconds, float(np.mean(up < seconds - 1e-6)), float(up.mean()))
+
+
+def _open_loop_seconds(env, seconds: float) -> np.ndarray:
+    """First-episode length [s] of each world of a freshly reset env tracking its reference start open loop."""
+    motion = env.motion
+    if abs(motion.fps * env.dt - 1.0) > 1e-6:
+        raise ValueError(f"open-loop probe needs one reference frame per control step, got {motion.fps} fps")
+    windows = torch.as_tensor(env._reference_window.numpy().astype(np.int64))
+    start = motion.window_end.cpu()[windows]
+    segments = motion.segment_ids.cpu()
+    joint_pos = motion.states["joint_pos"].cpu()
+    last = torch.tensor([int(torch.nonzero(segments == segments[f]).max()) for f in start.tolist()])
+
+    def feed_forward(k: int) -> torch.Tensor:
+        return action_for_targets(env, joint_pos[torch.minimum(start + k + 1, last)])
+
+    return _first_episode_seconds(env, int(round(seconds / env.dt)), feed_forward)
+
+
+def probe_noise(gait: str, *, action_std: float, num_envs: int = 32, seconds: float = 3.0, seed: int = 0,
+                cfg=None) -> StartProbe:
+    """Training resets under Gaussian exploration noise of ``action_std`` (module docstring)."""
+    env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=0.8, cfg=cfg)
+    generator = torch.Generator().manual_seed(seed)
+    steps = int(round(seconds / env.dt))
+    up = _first_episode_seconds(
+        env, steps, lambda k: action_std * torch.randn(num_envs, env.num_actions, generator=generator))
+    env.close()
+    return StartProbe(gait, f"noise_{action_std:g}", num_envs, seconds, float(np.mean(up < seconds - 1e-6)),
+                      float(up.mean()))
+
+
+def open_loop_survival(gait: str, *, num_envs: int = 512, seconds: float = 3.0, seed: int = 0, cfg=None,
+                       motion_file: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The physics pass over a dataset: (window index [num_envs], seconds up [num_envs]) of open-loop tracking from
+    reference starts drawn uniformly over all windows (any speed), in nominal physics (no domain randomization)."""
+    from newton_skate.tasks import GAITS
+
+    cfg = cfg or GAITS[gait](evaluation=True)
+    if motion_file is not None:
+        cfg.amp.motion_file = motion_file
+    env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=1.0, cfg=cfg,
+                         speed_tolerance=1e3, all_windows=True)
+    windows = env._reference_window.numpy().astype(np.int64)
+    up = _open_loop_seconds(env, seconds)
+    env.close()
+    return windows, up
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print the three probes of one or both gaits, one line each."""
+    from newton_skate.amp.runner_cfg import RUNNER_CFGS
+
+    parser = argparse.ArgumentParser(prog="python -m newton_skate.env.start_probes",
+                                     description=__doc__.split("\n")[0])
+    parser.add_argument("--gait", choices=("pump", "push"), nargs="+", default=["pump", "push"])
+    parser.add_argument("--num-envs", type=int, default=32)
+    parser.add_argument("--probe", choices=("zero_action", "open_loop", "noise"), nargs="+",
+                        default=["zero_action", "open_loop", "noise"])
+    parser.add_argument("--action-std", type=float, default=None, help="noise probe std (default: the actor's initial)")
+    args = parser.parse_args(argv)
+    import warp as wp
+
+    wp.config.quiet = True
+    torch.set_num_threads(1)
+    for gait in args.gait:
+        for name in args.probe:
+            if name == "zero_action":
+                result = probe_zero_action(gait, num_envs=args.num_envs)
+            elif name == "open_loop":
+                result = probe_open_loop(gait, num_envs=args.num_envs)
+            else:
+                std = args.action_std if args.action_std is not None else RUNNER_CFGS[gait]().init_noise_std
+                result = probe_noise(gait, action_std=std, num_envs=args.num_envs)
+            print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}"
+                           for k, v in dataclasses.asdict(result).items()), flush=True)
+
+
+if __name__ == "__main__":
+    main()
