@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import contextlib
+import io
 import logging
 import os
 import re
@@ -67,8 +68,13 @@ def run_main(entry: Callable[[list[str]], object], argv: Sequence[str] | None = 
     args, verbose = split_verbose(sys.argv[1:] if argv is None else argv)
     configure_output(verbose=verbose)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    if not verbose:
+        # an interrupt that lands in a finalizer (a progress bar's __del__, a generator being closed) is reported
+        # by Python as a 10-line "Exception ignored in ..." block before our one "interrupted" line
+        sys.unraisablehook = _drop_keyboard_interrupts(sys.unraisablehook)
     try:
-        entry(args)
+        with contextlib.nullcontext() if verbose else one_line_parse_errors():
+            entry(args)
     except KeyboardInterrupt:
         _close_recordings()
         print("interrupted", file=sys.stderr)
@@ -79,6 +85,21 @@ def run_main(entry: Callable[[list[str]], object], argv: Sequence[str] | None = 
             raise
         print(f"error: {error_line(error)}", file=sys.stderr)
         raise SystemExit(error.exit_code if isinstance(error, CliError) else 1) from None
+
+
+def _drop_keyboard_interrupts(hook: Callable) -> Callable:
+    """Wrap ``sys.unraisablehook`` so that a ``KeyboardInterrupt`` raised where Python cannot propagate it is
+    dropped (the interrupt itself is reported once, as ``interrupted``); anything else still reaches ``hook``."""
+
+    if getattr(hook, "drops_keyboard_interrupts", False):
+        return hook  # an earlier command of this process wrapped it (tests run many in one interpreter)
+
+    def unraisable(report) -> None:
+        if not isinstance(report.exc_value, KeyboardInterrupt):
+            hook(report)
+
+    unraisable.drops_keyboard_interrupts = True
+    return unraisable
 
 
 def _close_recordings() -> None:
@@ -95,10 +116,29 @@ def error_line(error: BaseException) -> str:
         message = f"{error.filename}: {error.strerror.lower()}"
     else:
         message = str(error) or type(error).__name__
+    message = pxr_error_summary(message)
     message = " ".join(line.strip() for line in message.strip().splitlines() if line.strip())
+    if type(error).__name__ == "ErrorException" and type(error).__module__.startswith("pxr"):
+        return message  # a USD parse/open error: the summary names the file, line and column
     if isinstance(error, (CliError, *_USER_ERRORS)):
         return message
     return f"{type(error).__name__}: {message} (unexpected; rerun with --verbose for the traceback)"
+
+
+_PXR_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file \S+ : '(.*?)'(?=\s*Error in '|\s*\)?\s*\Z)",
+                        re.S)
+"""One error of a pxr ``Tf.ErrorException`` text: ``Error in '<C++ function>' at line N in file F : '<message>'``."""
+
+
+def pxr_error_summary(text: str) -> str:
+    """``text`` with the errors of a pxr error text cut to their messages, C++ locations dropped (``bad.usda:2:3:
+    Expected ) at 'bad' in </>; Failed to open layer @bad.usda@``); text without one is returned unchanged."""
+    found = list(_PXR_ERROR.finditer(text))
+    if not found:
+        return text
+    messages = "; ".join(m.group(1).strip() for m in found if m.group(1).strip())
+    before = text[: found[0].start()].strip()
+    return before + (" " if before and not before.endswith("(") else "") + messages + text[found[-1].end():]
 
 
 def _first_line(error: BaseException, limit: int = 100) -> str:
@@ -113,10 +153,16 @@ def _raise_keyboard_interrupt(signum, frame) -> None:
 # --------------------------------------------------------------------------- quiet output
 
 
+_verbose = False
+"""Whether the running command was given --verbose (``configure_output`` sets it)."""
+
+
 def configure_output(*, verbose: bool) -> None:
     """Silence (or, with ``verbose``, keep) the start-up and library noise of Warp, torch and rsl-rl."""
     import warp as wp
 
+    global _verbose
+    _verbose = verbose
     if verbose:
         wp.init()
         return
@@ -149,9 +195,89 @@ def _init_warp_without_driver_warning() -> None:
             print(line, file=sys.stderr)
 
 
+@contextlib.contextmanager
+def library_output_hidden():
+    """Hide what a library prints to stdout inside the block (rsl-rl's 30-line model summary when a runner is
+    built), unless the command was given --verbose."""
+    if _verbose:
+        yield
+        return
+    with contextlib.redirect_stdout(io.StringIO()):
+        yield
+
+
 def say(message: str) -> None:
     """Print one ``[newton-skate]`` status line."""
     print(f"[newton-skate] {message}", flush=True)
+
+
+def default_hint(text: object, metavar: str) -> object:
+    """tyro field marker for an option whose ``None`` default is resolved at run time: help says ``(default:
+    text)`` instead of "(default: None)" and shows ``metavar`` instead of ``{None}|INT`` (None is not for typing)."""
+    import tyro
+
+    return tyro.conf.arg(help_behavior_hint=f"(default: {text})", metavar=metavar)
+
+
+# --------------------------------------------------------------------------- one-line parse errors
+
+_VALUE_KINDS = {"INT": "an integer", "FLOAT": "a number", "PATH": "a path", "STR": "a string"}
+
+
+@contextlib.contextmanager
+def one_line_parse_errors():
+    """While active, tyro's boxed parse errors (a wrong choice, a mistyped flag, a non-integer) become a
+    ``CliError`` of one line, through tyro's parse-error hook (``tyro._errors.on_parse_error``, tyro 1.0.17).
+
+    tyro marks the hook as experimental: a tyro without it keeps its own boxes (tests/cli/test_mistakes.py fails).
+    """
+    try:
+        from tyro import _errors
+    except ImportError:
+        yield
+        return
+    with _errors.on_parse_error(_raise_parse_error):
+        yield
+
+
+def _raise_parse_error(event) -> None:
+    """tyro hook: raise the ``CliError`` that says what was wrong with the command line in one line."""
+    try:
+        message = parse_error_message(event)
+    except Exception:  # the event's fields are tyro internals: if they changed, still one line
+        message = None
+    prog = getattr(event, "prog", "the command")
+    raise CliError(message or f"the command line could not be parsed ({type(event).__name__}); see `{prog} --help`")
+
+
+def parse_error_message(event) -> str | None:
+    """The one-line text of a tyro ``ParseErrorEvent`` (None for a kind this function does not know)."""
+    from tyro import _errors
+
+    help_hint = f"`{event.prog} --help` lists the options"
+    if isinstance(event, _errors.InvalidChoice):
+        choices = sorted(c for c in event.choices if c != "None")
+        return f"{event.argument.display_name()} {event.value!r}: not one of {', '.join(choices)}"
+    if isinstance(event, _errors.UnrecognizedArgs):
+        flags = [t for t in event.tokens if t.startswith("-")]  # `--num-env 3`: the 3 is not news
+        what = "option" if flags else "argument"
+        words = flags or event.tokens
+        return f"unrecognized {what}{'s' if len(words) > 1 else ''} {' '.join(words)}; {help_hint}"
+    if isinstance(event, _errors.MissingArgs):
+        names = [a.arg.display_name() for a in event.missing_arguments]
+        return f"missing {', '.join(names)} (required); {help_hint}"
+    if isinstance(event, _errors.BadValue):
+        return f"{event.argument.display_name()} needs a value; {help_hint}"
+    if isinstance(event, _errors.InstantiationFailure) and event.argument is not None:
+        flag = event.argument.display_name()
+        metavar = str(event.argument.lowered.metavar or "").replace("{None}|", "")
+        # "no type matching {None}|INT could be instantiated from ['four']" / "... to float: 'x'"
+        found = re.search(r"instantiated from \[(.*?)\]", event.message) or re.search(r"'([^']*)'\s*$",
+                                                                                     event.message.splitlines()[0])
+        if found and metavar in _VALUE_KINDS:
+            return f"{flag} {found.group(1).strip(chr(39))!r}: expected {_VALUE_KINDS[metavar]}"
+        return f"{flag}: {' '.join(event.message.split())}"
+    return None
 
 
 # --------------------------------------------------------------------------- validation before building
@@ -204,7 +330,11 @@ def authored_wheel_models(usd_path: Path | None = None) -> list[str]:
     if not Path(usd_path).is_file():
         raise CliError(f"USD asset {usd_path} does not exist; run `python -m newton_skate.usd author` first",
                        exit_code=1)
-    stage = Usd.Stage.Open(str(usd_path))
+    try:
+        stage = Usd.Stage.Open(str(usd_path))
+    except Exception as error:  # pxr's Tf.ErrorException: the parser's message sits in a long C++ trace
+        raise CliError(f"USD asset {usd_path} is not a readable USD layer ({pxr_error_summary(str(error))}); rerun "
+                       "`python -m newton_skate.usd author`", exit_code=1) from None
     root = stage.GetPrimAtPath(ROOT_PATH) if stage is not None else None
     if root is None or not root.IsValid() or not root.GetVariantSets().HasVariantSet(VARIANT_SET):
         raise CliError(f"USD asset {usd_path} is not a newton-skate asset (no {ROOT_PATH} wheel-model variants); "
@@ -367,6 +497,30 @@ def remove_on_failure(folder: Path, *, keep: str):
                     break
                 parent.rmdir()
         raise
+
+
+def claim_run_folder(folder: Path, *, overwrite: bool, resume: Path | None = None) -> None:
+    """Refuse an existing non-empty run folder, or with ``overwrite`` delete it.
+
+    Two runs in one folder mix silently: the new run overwrites model_0.pt but keeps the old model_2.pt, appends
+    to iterations.jsonl and adds a second event file, and ``evaluate --checkpoint <run>`` then picks the old run's
+    latest model while ``exported/policy.onnx`` is the new one's.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise CliError(f"--run-name {folder.name}: {folder} is a file, not a run folder")
+    if not folder.is_dir() or not any(folder.iterdir()):
+        return
+    if not overwrite:
+        names = sorted(p.name for p in folder.iterdir())
+        shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+        raise CliError(f"--run-name {folder.name}: {folder} already holds a run ({shown}); choose another --run-name, "
+                       "add --overwrite to delete it first, or continue it with --resume <its folder> and a new "
+                       "--run-name")
+    if resume is not None and Path(resume).resolve().is_relative_to(folder.resolve()):
+        raise CliError(f"--overwrite would delete {resume}, the checkpoint --resume reads; use a new --run-name")
+    shutil.rmtree(folder)
+    say(f"--overwrite: deleted the earlier run in {folder}")
 
 
 def check_train_args(args) -> None:

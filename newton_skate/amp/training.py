@@ -16,88 +16,17 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import torch
 import warp as wp
 
 from newton_skate import REPO_ROOT
+from newton_skate.amp.train_args import CPU_DEFAULT_ENVS, CPU_DEFAULT_ITERATIONS, GPU_DEFAULT_ENVS, TrainArgs
 from newton_skate.robot.skate import WheelModel
 
-GPU_DEFAULT_ENVS = 4096
-CPU_DEFAULT_ENVS = 64
-CPU_DEFAULT_ITERATIONS = 10
-"""A smoke-size CPU run (~20-40 s of CPU per 64-env iteration, 2026-12-15); the paper's run needs a GPU."""
 PROCESS_START = time.time()
 """Roughly when this process started (this module is imported first by train.py): the chunk's wall clock."""
-
-
-@dataclass(kw_only=True)
-class TrainArgs:
-    """Options of ``python train.py``."""
-
-    gait: Literal["pump", "push"]
-    """Which gait pipeline (reference data, discriminator, policy, reward set) to train."""
-    num_envs: int | None = None
-    """Parallel worlds (>= 1); default 4096 on a GPU, 64 on CPU."""
-    max_iterations: int | None = None
-    """Learning iterations (>= 1); default: the learner config's (30000) on a GPU, 10 on CPU."""
-    wheel_model: str = "slices:9"
-    """Wheel collision model: slices:1, slices:3, slices:9, slices:15 (the asset's slice counts), sphere, barrel or
-    mesh."""
-    device: str | None = None
-    """Warp/torch device, e.g. cuda:0 or cpu; default: CUDA when available."""
-    seed: int = 42
-    """Seed; each distributed rank adds its rank."""
-    resume: Path | None = None
-    """Resume from a relay folder (policies/<gait>: networks, normalizers, iteration, curriculum step, learning rate)
-    or a checkpoint (model_<it>.pt: also both optimizers); the curriculum step counter is restored from both."""
-    handover: Path | None = None
-    """After training, hand the chunk over to this relay folder (policies/<gait>): state, ONNX, evaluation and a
-    progress.csv row (newton_skate/relay/handover.py)."""
-    handover_trials: int = 16
-    """Trials per command of the hand-over evaluation."""
-    handover_time_scale: float = 1.0
-    """Time scale of the hand-over evaluation (< 1 shortens it; CPU tests)."""
-    run_name: str | None = None
-    """Run folder name under logs/<gait>/ (default: a timestamp)."""
-    logger: Literal["tensorboard", "wandb", "neptune"] = "tensorboard"
-    """Where rsl-rl writes the training curves: TensorBoard event files in the run folder, or W&B / Neptune
-    (their packages and accounts needed)."""
-    log_root: Path = REPO_ROOT / "logs"
-    """Root of the run folders: checkpoints, config.json and events go to <log-root>/<gait>/<run-name>/."""
-    motion_file: Path | None = None
-    """Override the gait's reference dataset (default from the gait config)."""
-    num_steps_per_env: int | None = None
-    """Rollout length per iteration (default 24)."""
-    save_interval: int | None = None
-    """Write model_<it>.pt every this many iterations (default: the learner config's, 500); the last iteration is
-    always saved."""
-    distributed: bool = False
-    """Multi-GPU with torchrun: one process per GPU, each with its own worlds (NCCL; gloo on CPU)."""
-    max_minutes: float | None = None
-    """Wall-clock budget: stop (save, export) after the iteration that ends past it, even before max_iterations."""
-    torch_compile_mode: Literal["default", "max-autotune-no-cudagraphs"] | None = None
-    """torch.compile actor and critic through rsl-rl (None: eager)."""
-    mixed_precision: bool = False
-    """bf16 autocast in the PPO and discriminator updates (see ``PPOCfg.use_mixed_precision``)."""
-    tf32: bool = True
-    """Allow TF32 matmuls on GPU (policy, critic and discriminator updates); off for bit-exact GPU reruns."""
-    # Discriminator saturation controls (AMPCfg fields; None: the learner config's default; docs/amp.md)
-    disc_updates: int | None = None
-    """D mini-batches (optimizer steps) per iteration (AMPCfg.num_updates_per_iteration)."""
-    disc_batch_size: int | None = None
-    """Policy windows (and as many reference windows) per D mini-batch (AMPCfg.batch_size)."""
-    disc_lr: float | None = None
-    """D learning rate (AMPCfg.learning_rate)."""
-    disc_logit_reg: float | None = None
-    """Weight of ||W_out||^2 of D's output layer added to L_D (AMPCfg.logit_reg_weight)."""
-    disc_weight_decay: float | None = None
-    """Weight decay of D's hidden layers (AMPCfg.weight_decay)."""
-    disc_output_weight_decay: float | None = None
-    """Weight decay of D's output layer (AMPCfg.output_weight_decay)."""
 
 
 DISCRIMINATOR_FLAGS = {
@@ -236,6 +165,8 @@ def run_train(args: TrainArgs) -> Path:
         from newton_skate.relay.handover import check_can_hand_over, start_chunk
 
         resumed = runner.loaded_state
+        if resumed is not None:
+            print(f"[newton-skate] {resume_summary(resumed)}", flush=True)
         if args.handover is not None:
             check_can_hand_over(args.handover, resumed)
         chunk = start_chunk(log_dir, runner, env, resumed)
@@ -260,17 +191,57 @@ def run_train(args: TrainArgs) -> Path:
 
 
 def save_interrupted(runner, log_dir: Path) -> None:
-    """Ctrl-C during ``learn``: save the current iteration's checkpoint and close the writer, so the run folder
-    holds valid outputs to resume from."""
+    """Ctrl-C during ``learn``: save the last finished iteration's checkpoint and close the writer, so the run
+    folder holds valid outputs to resume from. Before the first update of a fresh run there is nothing worth
+    resuming (the weights are the random initial ones): nothing is saved and train.py removes the folder."""
     if getattr(runner.logger, "writer", None) is None:
         return  # interrupted before rsl-rl opened the run (nothing of it to save)
-    path = log_dir / f"model_{runner.current_learning_iteration}.pt"
-    runner.save(str(path))
     writer = runner.logger.writer
     runner.logger.stop_logging_writer()
     if hasattr(writer, "close"):  # TensorBoard's SummaryWriter: flush the events file
         writer.close()
-    print(f"[newton-skate] interrupted: saved {path} (resume with --resume {path})", flush=True)
+    if runner.iterations_done == 0:
+        print("[newton-skate] interrupted before the first update finished: nothing saved (the weights were still "
+              "the untrained initial ones)", flush=True)
+        return
+    path = log_dir / f"model_{runner.current_learning_iteration}.pt"
+    runner.save(str(path))
+    print(f"[newton-skate] interrupted: saved {path} after {runner.iterations_done} iterations (resume with "
+          f"--resume {path})", flush=True)
+
+
+def resume_summary(resumed: dict) -> str:
+    """One line saying what a resumed run continues from: iterations done, env steps so far, relay hand-over.
+
+    ``resumed`` is ``SkateRunner.loaded_state``: a relay state's (``iteration``, ``relay``: hand-overs, total env
+    steps) or a checkpoint's metadata (``iterations_done``; its env steps come from the ``iterations.jsonl`` of
+    the run folder it was saved in, when there is one).
+    """
+    source = Path(resumed["source"])
+    relay = resumed.get("relay") or {}
+    iterations = resumed.get("iteration", resumed.get("iterations_done"))
+    env_steps = relay.get("total_env_steps")
+    if env_steps is None:
+        env_steps = _env_steps_in_run(source.parent, iterations)
+    parts = [f"{iterations} iterations done" if iterations is not None else "iteration unknown",
+             f"{env_steps:,} env steps" if env_steps is not None else "env steps not recorded"]
+    if relay:
+        parts.append(f"relay hand-over {relay.get('hand_overs')} (run {relay.get('last_run')}, "
+                     f"{relay.get('date_utc')})")
+    if "sim_step_counter" in resumed:
+        parts.append(f"curriculum step {resumed['sim_step_counter']:,}")
+    if "learning_rate" in resumed:
+        parts.append(f"learning rate {resumed['learning_rate']:.2e}")
+    return f"resumed from {source}: " + ", ".join(parts)
+
+
+def _env_steps_in_run(run_dir: Path, iterations: int | None) -> int | None:
+    """Env steps of the first ``iterations`` iterations logged in ``run_dir/iterations.jsonl`` (None: no log)."""
+    log = run_dir / "iterations.jsonl"
+    if iterations is None or not log.is_file():
+        return None
+    rows = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    return int(sum(row.get("env_steps", 0) for row in rows if row.get("iteration", 0) < iterations))
 
 
 def _jsonable(value):

@@ -24,15 +24,21 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
+
+import tyro
 
 from newton_skate import REPO_ROOT
-from newton_skate.eval.protocols import GAIT_PROTOCOLS, PROTOCOLS, ProtocolOptions
+from newton_skate.cli import default_hint
+from newton_skate.eval.protocols import GAIT_PROTOCOLS, PROTOCOLS, ProtocolName, ProtocolOptions
 
 CPU_DEFAULT_TRIALS = 1
 """Trials per command / grid cell on a CPU unless ``--full`` or ``--trials`` (the protocols' own: 64 or 16)."""
 CPU_DEFAULT_TIME_SCALE = 0.25
 """Duration scale on a CPU unless ``--full`` or ``--time-scale`` (1 on a GPU)."""
+PROTOCOLS_HELP = "Protocols to run, of this gait: " + "; ".join(
+    f"{' '.join(names)} ({gait})" for gait, names in GAIT_PROTOCOLS.items()) + "."
+"""``--protocols`` help: the choices, per gait (another gait's protocol is refused)."""
 DEFAULT_ENGINES = {"pump": "newton", "push": "mujoco"}
 """Push Glide's velocity table is the paper's MuJoCo test (Sec. V)."""
 
@@ -43,33 +49,34 @@ class EvalArgs:
 
     gait: Literal["pump", "push"]
     """Which gait's policy and protocols."""
-    checkpoint: str | None = None
-    """rsl-rl checkpoint logs/<gait>/<run>/model_<it>.pt, its run folder (the latest checkpoint in it) or a relay
-    folder policies/<gait>; omitted or ``untrained``: a freshly initialised policy."""
-    engine: Literal["newton", "mujoco"] | None = None
-    """``newton``: the Newton env only; ``mujoco``: also the exported ONNX policy in plain MuJoCo (sim2sim), both
-    reported. Default: mujoco for push (the paper's Push Glide table is its MuJoCo test), newton for pump."""
-    protocols: tuple[str, ...] | None = None
-    """Protocols to run (default: the gait's: pump-sweep pump-long-horizon robustness / push-velocity push-support
-    robustness)."""
-    trials: int | None = None
-    """Trials per command / grid cell (default: each protocol's, 64 or 16; on a CPU 1 unless --full)."""
-    time_scale: float | None = None
-    """Multiply every protocol duration (0.05 turns 20 s into 1 s: smoke tests); default 1, on a CPU 0.25 unless
-    --full."""
+    checkpoint: Annotated[str | None, default_hint("an untrained policy", "PATH")] = None
+    """logs/<gait>/<run>/model_<it>.pt, its run folder (its latest checkpoint), a relay folder policies/<gait>, or
+    ``untrained`` (a freshly initialised policy)."""
+    engine: Annotated[Literal["newton", "mujoco"] | None, default_hint("mujoco for push, newton for pump",
+                                                                      "{newton,mujoco}")] = None
+    """``newton``: the Newton env only; ``mujoco``: also the exported ONNX policy in MuJoCo (sim2sim), both
+    reported (the paper's Push Glide table is its MuJoCo test)."""
+    protocols: Annotated[tuple[ProtocolName, ...] | None, default_hint("all of the gait's", "PROTOCOL [PROTOCOL ...]"),
+                         tyro.conf.arg(help=PROTOCOLS_HELP)] = None
+    """Protocols to run (``PROTOCOLS_HELP``: each gait's, from the registry)."""
+    trials: Annotated[int | None, default_hint("each protocol's, 64 or 16; 1 on a CPU unless --full", "INT")] = None
+    """Trials per command / grid cell."""
+    time_scale: Annotated[float | None, default_hint(f"1; {CPU_DEFAULT_TIME_SCALE} on a CPU unless --full",
+                                                     "FLOAT")] = None
+    """Multiply every protocol duration (0.05 turns 20 s into 1 s: smoke tests)."""
     full: bool = False
     """Run the paper-sized protocols on a CPU too (hours; the default on a GPU)."""
     wheel_model: str = "slices:9"
-    """Wheel collision model: slices:1, slices:3, slices:9, slices:15 (the asset's slice counts), sphere, barrel or
-    mesh."""
+    """Wheel collision model: slices:1, slices:3, slices:9, slices:15 (the asset's), sphere, barrel or mesh."""
     seed: int = 0
     """Seed of initial-state noise, pushes and the untrained policy."""
-    device: str | None = None
-    """Warp/torch device of the Newton run, cpu or cuda:N (default: CUDA when available)."""
-    out_root: Path = REPO_ROOT / "eval"
+    device: Annotated[str | None, default_hint("cuda:0 when available, else cpu", "STR")] = None
+    """Warp/torch device of the Newton run, cpu or cuda:N."""
+    out_root: Annotated[Path, tyro.conf.arg(help_behavior_hint="(default: eval/ in the repository)")] = (
+        REPO_ROOT / "eval")
     """Outputs go to <out_root>/<gait>/<run>/."""
-    run_name: str | None = None
-    """Run folder name (default from the checkpoint)."""
+    run_name: Annotated[str | None, default_hint("<training run>_<checkpoint>, or untrained", "STR")] = None
+    """Run folder name under <out_root>/<gait>/."""
     record_worlds: int = 3
     """Representative trials per protocol recorded to rerun (0: none)."""
     progress: bool = True
@@ -97,9 +104,14 @@ def resolve_protocols(args: EvalArgs) -> tuple[str, ...]:
     from newton_skate.cli import CliError
 
     names = args.protocols or GAIT_PROTOCOLS[args.gait]
-    unknown = [n for n in names if n not in PROTOCOLS]
+    unknown = [n for n in names if n not in PROTOCOLS]  # EvalArgs built in code; tyro checks the command line
     if unknown:
         raise CliError(f"--protocols: unknown protocol(s) {unknown}; choose from {sorted(PROTOCOLS)}")
+    # another gait's protocol would fail only after its engine was built and run (28 s on a CPU)
+    foreign = [n for n in names if n not in GAIT_PROTOCOLS[args.gait]]
+    if foreign:
+        raise CliError(f"--protocols {' '.join(foreign)}: not a protocol of the {args.gait} gait; choose from "
+                       f"{', '.join(GAIT_PROTOCOLS[args.gait])}")
     return tuple(names)
 
 

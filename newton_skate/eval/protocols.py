@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -328,7 +329,9 @@ def robustness(engine: Engine, options: ProtocolOptions) -> dict:
     }
 
 
-PROTOCOLS: dict[str, Callable[[Engine, ProtocolOptions], dict]] = {
+ProtocolName = Literal["pump-sweep", "pump-long-horizon", "push-velocity", "push-support", "robustness"]
+"""The names ``evaluate.py --protocols`` accepts (its help lists them; ``PROTOCOLS`` has the same keys)."""
+PROTOCOLS: dict[ProtocolName, Callable[[Engine, ProtocolOptions], dict]] = {
     "pump-sweep": pump_sweep,
     "pump-long-horizon": pump_long_horizon,
     "push-velocity": push_velocity,
@@ -336,8 +339,9 @@ PROTOCOLS: dict[str, Callable[[Engine, ProtocolOptions], dict]] = {
     "robustness": robustness,
 }
 """Protocol name → function(engine, options) → metrics dict."""
-GAIT_PROTOCOLS: dict[str, tuple[str, ...]] = {
+GAIT_PROTOCOLS: dict[str, tuple[ProtocolName, ...]] = {
     "pump": ("pump-sweep", "pump-long-horizon", "robustness"),
     "push": ("push-velocity", "push-support", "robustness"),
 }
-"""The protocols ``evaluate.py`` runs for each gait by default."""
+"""The protocols of each gait (``evaluate.py`` runs them by default and refuses the other gait's)."""
+assert set(get_args(ProtocolName)) == set(PROTOCOLS), "ProtocolName and PROTOCOLS list different protocols"

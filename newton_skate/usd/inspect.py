@@ -118,7 +118,9 @@ def inspect_asset(path: Path | str, variant: str | None = None, *, load: bool = 
     try:
         stage = Usd.Stage.Open(str(path))
     except Exception as error:  # pxr raises Tf.ErrorException with the parser message
-        raise AssetError(f"{path}: not a readable USD layer ({error})") from error
+        from newton_skate.cli import pxr_error_summary
+
+        raise AssetError(f"{path}: not a readable USD layer ({pxr_error_summary(str(error))})") from error
     if stage is None:
         raise AssetError(f"{path}: not a readable USD layer")
     root = stage.GetDefaultPrim() or stage.GetPrimAtPath(ROOT_PATH)

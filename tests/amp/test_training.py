@@ -64,6 +64,10 @@ def test_two_iterations_checkpoint_resume_and_export(tmp_path, gait):
     reference = torch.load(log_dir / "model_1.pt", weights_only=False)
     assert "discriminator_state_dict" in reference and "discriminator_optimizer_state_dict" in reference
     _, fresh, *_ = build_run(tiny_args(tmp_path, gait, run_name="again", resume=log_dir / "model_1.pt"))
+    from newton_skate.amp.training import resume_summary
+
+    line = resume_summary(fresh.loaded_state)  # train.py prints it: what the run continues from
+    assert line.startswith(f"resumed from {log_dir / 'model_1.pt'}: 2 iterations done, 32 env steps"), line  # 2x4x4
     before, after = _state(trained), _state(fresh)
     assert before.keys() == after.keys()
     for key in before:

@@ -173,3 +173,23 @@ def test_cuda_devices_are_accepted_and_a_missing_index_is_named():
     assert resolve_device(None) == "cuda:0"
     with pytest.raises(CliError, match="cuda:0 to cuda:"):
         resolve_device(f"cuda:{torch.cuda.device_count()}")
+
+
+def test_an_interrupt_inside_a_finalizer_adds_no_exception_ignored_block(capsys, monkeypatch):
+    # a progress bar finalized while Ctrl-C unwinds made Python print "Exception ignored in ... KeyboardInterrupt"
+    from newton_skate.cli import run_main
+
+    monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)  # run_main wraps it: put pytest's back after
+
+    class Finalizer:
+        def __del__(self):
+            raise KeyboardInterrupt
+
+    def interrupted(argv):
+        Finalizer()  # collected at once: its exception goes to sys.unraisablehook
+        raise KeyboardInterrupt
+
+    with pytest.raises(SystemExit) as exit_:
+        run_main(interrupted, [])
+    assert exit_.value.code == 130
+    assert capsys.readouterr().err.strip() == "interrupted"

@@ -87,3 +87,25 @@ def test_a_run_that_fails_before_its_first_checkpoint_leaves_no_folder(tmp_path,
         runpy.run_path(str(REPO_ROOT / "train.py"), run_name="__main__")
     assert exit_.value.code == 1
     assert not (tmp_path / "logs").exists()
+
+
+def test_overwrite_replaces_an_earlier_run_folder(tmp_path, monkeypatch):
+    from newton_skate.amp import training
+
+    earlier = tmp_path / "logs" / "pump" / "again"
+    earlier.mkdir(parents=True)
+    for name in ("model_2.pt", "iterations.jsonl", "events.out.tfevents.1"):
+        (earlier / name).write_text("from the earlier run")
+    seen = {}
+
+    def record_the_folder(args):
+        seen["files"] = sorted(p.name for p in earlier.iterdir()) if earlier.exists() else None
+        raise KeyboardInterrupt  # stop before anything is built
+
+    monkeypatch.setattr(training, "run_train", record_the_folder)
+    monkeypatch.setattr("sys.argv", [str(REPO_ROOT / "train.py"), "--gait", "pump", "--device", "cpu", "--log-root",
+                                     str(tmp_path / "logs"), "--run-name", "again", "--overwrite"])
+    with pytest.raises(SystemExit) as exit_:
+        runpy.run_path(str(REPO_ROOT / "train.py"), run_name="__main__")
+    assert exit_.value.code == 130
+    assert seen["files"] is None  # deleted before training started: nothing of the earlier run to mix with

@@ -58,8 +58,12 @@ def inputs(tmp_path_factory) -> dict[str, Path]:
         _checkpoint(push_run / f"model_{iteration}.pt", "push")
     empty = root / "empty_run"
     empty.mkdir()
+    _checkpoint(root / "used_logs" / "pump" / "used" / "model_2.pt", "pump")  # an earlier run named "used"
+    bad_usd = root / "bad.usda"
+    bad_usd.write_text("#usda 1.0\n(\n  bad\n")  # the parser stops at line 3, column 3
     return {
         "root": root, "corrupt": corrupt, "truncated": truncated, "push_run": push_run, "empty": empty,
+        "used_logs": root / "used_logs", "bad_usd": bad_usd,
         "missing": root / "no_such_model.pt",
         "wrong_joint": _clip(root / "wrong_joint.npz", rename={"Waist": "Waist_Yaw"}),
         "missing_joint": _clip(root / "missing_joint.npz", drop=("Waist",)),
@@ -84,6 +88,13 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
         "train other-gait motion file": ("train.py", [*train, "--motion-file", str(p["push_dataset"])],
                                          "dataset of the push gait"),
         "train negative budget": ("train.py", [*train, "--max-minutes", "-1"], "--max-minutes must be > 0"),
+        "train reused run name": ("train.py", ["--gait", "pump", "--log-root", str(p["used_logs"]),
+                                               "--run-name", "used"], "already holds a run (model_2.pt)"),
+        "train unknown gait": ("train.py", ["--gait", "pmp", "--log-root", out], "--gait 'pmp': not one of pump, push"),
+        "train mistyped flag": ("train.py", [*train, "--num-env", "3"], "unrecognized option --num-env;"),
+        "train missing gait": ("train.py", ["--log-root", out], "missing --gait (required)"),
+        "train non-integer": ("train.py", [*train, "--num-envs", "four"], "--num-envs 'four': expected an integer"),
+        "train non-number": ("train.py", [*train, "--disc-lr", "fast"], "--disc-lr 'fast': expected a number"),
         "evaluate truncated checkpoint": ("evaluate.py", [*evaluate, "--checkpoint", str(p["truncated"])],
                                           "truncated or corrupt"),
         "evaluate corrupt checkpoint": ("evaluate.py", [*evaluate, "--checkpoint", str(p["corrupt"])],
@@ -94,6 +105,8 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
                                            "model_10.pt: checkpoint of the push gait"),
         "evaluate zero trials": ("evaluate.py", [*evaluate, "--trials", "0"], "--trials must be a positive integer"),
         "evaluate unknown protocol": ("evaluate.py", [*evaluate, "--protocols", "pump-swep"], "pump-swep"),
+        "evaluate other-gait protocol": ("evaluate.py", [*evaluate, "--protocols", "pump-sweep", "push-velocity"],
+                                         "push-velocity: not a protocol of the pump gait"),
         "evaluate unknown wheel model": ("evaluate.py", [*evaluate, "--wheel-model", "slices:4"], "slices:4"),
         "demo zero worlds": ("newton_skate.sim", ["demo", "--worlds", "0", "--rrd", f"{out}/d.rrd"],
                              "--worlds must be a positive integer"),
@@ -115,6 +128,9 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
         "analysis plot extension": ("newton_skate.analysis", ["wheel", "--plot", f"{out}/wheel.jpg"],
                                     "ending in .png"),
         "usd missing asset": ("newton_skate.usd", ["inspect", "--path", f"{out}/t1.usda"], "file not found"),
+        "usd unreadable layer": ("newton_skate.usd", ["inspect", "--path", str(p["bad_usd"])],
+                                 "bad.usda:3:3: Expected ) at 'bad'"),
+        "demo non-integer worlds": ("newton_skate.sim", ["demo", "--worlds", "two"], "--worlds 'two': expected an"),
         "eval report missing metrics": ("newton_skate.eval", ["report", "--metrics", f"{out}/metrics.json"],
                                         "does not exist"),
     }
@@ -204,3 +220,35 @@ def test_motion_build_fills_missing_joints_when_asked(inputs, results):
     waist = t1.JOINT_NAMES.index("Waist")
     assert torch.allclose(dataset.states["joint_pos"][:, waist], torch.tensor(t1.default_joint_pos()["Waist"],
                                                                              dtype=dataset.states["joint_pos"].dtype))
+
+
+def test_usd_parse_error_is_the_parser_message_without_the_cpp_trace(inputs, results):
+    line = results["usd unreadable layer"]["stderr"].strip()
+    assert "pxrInternal" not in line and ".cpp" not in line, line
+    assert len(line.replace(str(inputs["bad_usd"]), "bad.usda")) < 150, line
+
+
+def test_a_refused_run_name_leaves_the_earlier_run_as_it_was(inputs, results):
+    assert results["train reused run name"]["code"] == 2
+    assert sorted(p.name for p in (inputs["used_logs"] / "pump" / "used").iterdir()) == ["model_2.pt"]
+
+
+def test_train_help_is_grouped_with_real_defaults_and_examples(results):
+    text = results["train help"]["stdout"]
+    for heading in ("run options", "relay options", "logging options", "performance options",
+                    "discriminator options"):
+        assert heading in text
+    flat = " ".join(text.replace("│", " ").split())
+    assert "(default: None)" not in flat and "{None}" not in flat
+    assert "(default: a timestamp). (default" not in flat  # a default said once
+    for flag, default in (("--disc-updates", "4"), ("--disc-batch-size", "1024"), ("--disc-lr", "2.5e-05")):
+        assert f"{flag} " in flat and f"(default: {default})" in flat
+    assert "--verbose " in flat and "--overwrite " in flat
+    assert flat.count("python train.py --gait") >= 3  # the examples
+
+
+def test_evaluate_help_lists_the_protocols(results):
+    flat = " ".join(results["evaluate help"]["stdout"].replace("│", " ").split())
+    for name in ("pump-sweep", "pump-long-horizon", "push-velocity", "push-support", "robustness"):
+        assert name in flat
+    assert "(default: None)" not in flat

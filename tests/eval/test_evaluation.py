@@ -66,7 +66,7 @@ def test_pump_protocols_newton_and_mujoco(tmp_path):
 
 
 @pytest.mark.slow
-def test_push_protocols_newton(tmp_path):
+def test_push_protocols_newton(tmp_path, capsys):
     out = run_evaluation(EvalArgs(gait="push", engine="newton", out_root=tmp_path, record_worlds=0,
                                   protocols=("push-velocity", "push-support"), **TINY))
     results, report = _check_outputs(out, ("push-velocity", "push-support"), ["newton"])
@@ -74,6 +74,8 @@ def test_push_protocols_newton(tmp_path):
     support = results["engines"]["newton"]["push-support"]
     assert len(support["example"]["left_contact"]) == len(support["example"]["right_contact"]) > 0
     assert (out / "support_phases.png").is_file()
+    printed = capsys.readouterr().out
+    assert "Actor Model" not in printed and "MLP(" not in printed  # rsl-rl's network summary, unless --verbose
 
 
 def test_unknown_protocol_and_missing_checkpoint_are_named(tmp_path):
@@ -81,6 +83,10 @@ def test_unknown_protocol_and_missing_checkpoint_are_named(tmp_path):
         run_evaluation(EvalArgs(gait="pump", protocols=("pump-swep",), out_root=tmp_path, **TINY))
     with pytest.raises(FileNotFoundError, match="does not exist"):
         run_evaluation(EvalArgs(gait="pump", checkpoint=str(tmp_path / "model_9.pt"), out_root=tmp_path, **TINY))
+    # another gait's protocol is refused before an engine is built (it used to fail after 28 s of simulation)
+    with pytest.raises(ValueError, match="push-velocity: not a protocol of the pump gait"):
+        run_evaluation(EvalArgs(gait="pump", protocols=("push-velocity",), out_root=tmp_path, **TINY))
+    assert not any(tmp_path.iterdir())
 
 
 def test_every_gait_protocol_is_registered():

@@ -59,6 +59,10 @@ def test_resume_continues_iteration_curriculum_counter_and_lr(relay, probe):
     # a fresh runner resumed from the relay folder starts where chunk 1 stopped, not at 0
     env, runner = probe
     assert runner.current_learning_iteration == 1 and runner.iterations_done == 1
+    from newton_skate.amp.training import resume_summary
+
+    line = resume_summary(runner.loaded_state)  # train.py prints it
+    assert f": 1 iterations done, {ENVS * STEPS:,} env steps, relay hand-over 1 (run c1" in line, line
     assert runner.sim_step_counter == STEPS
     fresh_lr = runner.cfg["algorithm"]["learning_rate"]
     assert state1["learning_rate"] != pytest.approx(fresh_lr)  # the adaptive schedule moved it in chunk 1
