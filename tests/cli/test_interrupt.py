@@ -109,3 +109,21 @@ def test_overwrite_replaces_an_earlier_run_folder(tmp_path, monkeypatch):
         runpy.run_path(str(REPO_ROOT / "train.py"), run_name="__main__")
     assert exit_.value.code == 130
     assert seen["files"] is None  # deleted before training started: nothing of the earlier run to mix with
+
+
+@pytest.mark.slow
+def test_interrupt_before_the_first_update_saves_no_untrained_checkpoint(tmp_path, monkeypatch, capsys):
+    from newton_skate.env.skate_env import SkateEnv
+
+    def interrupt(self, actions):
+        raise KeyboardInterrupt  # Ctrl-C during the first rollout: no update has happened
+
+    monkeypatch.setattr(SkateEnv, "step", interrupt)
+    argv = ["--gait", "pump", "--num-envs", "2", "--max-iterations", "3", "--num-steps-per-env", "4", "--device",
+            "cpu", "--log-root", str(tmp_path / "logs"), "--run-name", "early"]
+    monkeypatch.setattr("sys.argv", [str(REPO_ROOT / "train.py"), *argv])
+    with pytest.raises(SystemExit) as exit_:
+        runpy.run_path(str(REPO_ROOT / "train.py"), run_name="__main__")
+    assert exit_.value.code == 130
+    assert "nothing saved (the weights were still the untrained initial ones)" in capsys.readouterr().out
+    assert not (tmp_path / "logs").exists()  # no model_0.pt of random weights to offer as a resume point
