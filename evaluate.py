@@ -2,8 +2,9 @@
 
 ``--checkpoint logs/pump/<run>/model_<it>.pt`` (or the run folder; omit for an untrained policy), ``--protocols
 pump-sweep pump-long-horizon``, ``--engine newton|mujoco`` (MuJoCo sim2sim: the default for push). On a CPU the
-default is one trial per command at full durations (minutes); ``--full`` runs the paper's size. ``--help`` lists
-every option (newton_skate/eval/evaluation.py); docs/evaluation.md explains the protocols and outputs.
+default is a smoke size: one trial per command / grid cell, every duration x 0.25 (a few minutes); ``--full`` runs
+the paper's size. ``--help`` lists every option (newton_skate/eval/evaluation.py); docs/evaluation.md explains the
+protocols and outputs.
 """
 
 from __future__ import annotations

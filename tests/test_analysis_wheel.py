@@ -171,3 +171,12 @@ def test_cli_module_entry_point(tmp_path, monkeypatch):
 def test_unknown_model_is_rejected():
     with pytest.raises(ValueError, match="unknown wheel model"):
         run_wheel_analysis(models=("cube",))
+
+
+def test_phi_edge_is_named_in_the_legend_not_written_over_the_curves():
+    from newton_skate.analysis.wheel import support_profiles_figure
+
+    figure = support_profiles_figure(SkateParams(), [WheelModel.parse("slices:9"), WheelModel.parse("sphere")])
+    for axes in figure.axes:
+        assert not [t.get_text() for t in axes.texts if "phi_edge" in t.get_text()]  # no label inside the plot
+        assert any(t.get_text().startswith("phi_edge = 21.19") for t in axes.get_legend().get_texts())

@@ -350,6 +350,14 @@ def plot_support_profiles(
     params: SkateParams, models: tuple[WheelModel, ...] | list[WheelModel], path: Path, *, max_roll_deg: float = 35.0
 ) -> None:
     """Save a two-panel figure: support-height error and lateral offset vs roll, band as reference."""
+    figure = support_profiles_figure(params, models, max_roll_deg=max_roll_deg)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=120)
+
+
+def support_profiles_figure(params: SkateParams, models: tuple[WheelModel, ...] | list[WheelModel], *,
+                            max_roll_deg: float = 35.0):
+    """The figure of ``plot_support_profiles`` (a matplotlib ``Figure``)."""
     from matplotlib.figure import Figure  # no pyplot: no GUI backend, safe in tests and headless runs
 
     phi = np.linspace(0.0, math.radians(max_roll_deg), 3501)
@@ -364,17 +372,16 @@ def plot_support_profiles(
         height_axes.plot(degrees, 1e3 * (height - band_height), label=str(model))
         lateral_axes.plot(degrees, 1e3 * lateral, label=str(model))
     for axes in (height_axes, lateral_axes):
-        axes.axvline(phi_edge_deg, color="gray", linestyle="--", linewidth=1.0)
+        # named in the legend: a text label at the line sat on top of the models' curves
+        axes.axvline(phi_edge_deg, color="gray", linestyle="--", linewidth=1.0, label=f"phi_edge = {phi_edge_deg:.2f}°")
         axes.set_xlabel("wheel roll phi [deg]")
         axes.grid(alpha=0.3)
-    height_axes.text(phi_edge_deg, 0.0, " phi_edge", color="gray", va="bottom")
+        axes.legend(fontsize="small")
     height_axes.set_ylabel("support height - band [mm]")
     height_axes.set_title("Support height error")
     lateral_axes.set_ylabel("lateral contact offset [mm]")
     lateral_axes.set_title("Lateral offset of the contact from the wheel centre")
-    lateral_axes.legend(fontsize="small")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
+    return figure
 
 
 def run_wheel_analysis(

@@ -1,0 +1,44 @@
+"""The README agrees with the code where it quotes it: the solver iteration caps, and every file the Quickstart
+writes lands where git ignores it (a new user's `git status` stays clean)."""
+
+from __future__ import annotations
+
+import re
+import shlex
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def _quickstart_commands() -> list[list[str]]:
+    section = README.split("## Quickstart", 1)[1].split("\n## ", 1)[0]
+    block = section.split("```bash", 1)[1].split("```", 1)[0]
+    return [shlex.split(line.split("#", 1)[0]) for line in block.splitlines() if line.strip()]
+
+
+def test_solver_iteration_numbers_in_the_readme_are_the_code_defaults():
+    from newton_skate.sim.simulator import SimConfig
+
+    cfg = SimConfig()
+    # "iteration caps 5 / 10" wherever the README gives the solver's iterations; a bare "10 solver iterations"
+    # (the old wording) would disagree with the caps and is refused too
+    caps = re.findall(r"iteration caps\s+\(?(\d+)\s*/\s*(\d+)", README)
+    assert len(caps) >= 2, f"the README states the solver's iteration caps in two places, found {caps}"
+    assert set(caps) == {(str(cfg.solver_iterations), str(cfg.ls_iterations))}, caps
+    assert not re.search(r"\b\d+\s+solver\s+iterations", README)
+
+
+def test_every_file_the_quickstart_writes_is_ignored_by_git():
+    outputs = []
+    for argv in _quickstart_commands():
+        for flag in ("--plot", "--rrd", "--out", "--table"):
+            if flag in argv:
+                outputs.append(argv[argv.index(flag) + 1])
+        if "--run-name" in argv:
+            outputs.append(f"logs/pump/{argv[argv.index('--run-name') + 1]}/model_2.pt")
+    assert len(outputs) >= 4, outputs
+    ignored = subprocess.run(["git", "check-ignore", "--no-index", *outputs], cwd=ROOT, capture_output=True,
+                             text=True).stdout.split()
+    assert sorted(ignored) == sorted(outputs), f"not ignored: {sorted(set(outputs) - set(ignored))}"
