@@ -96,6 +96,10 @@ def build_run(args: TrainArgs):
     disc_overrides = discriminator_overrides(args)
     device, rank, world_size = resolve_device(args)
     on_gpu = device.startswith("cuda")
+    if not on_gpu and "OMP_NUM_THREADS" not in os.environ:
+        # the learner's small MLPs gain nothing from intra-op threads, which then contend with Warp's CPU kernels:
+        # a 64-world PPO update took ~13 s with torch's default threads, 0.4-0.5 s with one (2-core machine)
+        torch.set_num_threads(1)
     num_envs = args.num_envs if args.num_envs is not None else GPU_DEFAULT_ENVS if on_gpu else CPU_DEFAULT_ENVS
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}")

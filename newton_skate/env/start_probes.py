@@ -1,5 +1,9 @@
 """Can a fresh policy live? Three CPU probes of a gait's start states: ``python -m newton_skate.env.start_probes``.
 
+Reference starts draw from the dataset's ``start_windows`` when it has them: the windows from which open-loop
+tracking held the probe's 3 s in a physics pass (``--mark-start-windows``, ``mark_start_windows``), the way motion
+libraries clean mocap with a tracker. The AMP windows (the style) keep every frame.
+
 - ``zero_action``: every world starts from the gait's reference motion (as 80 % of training resets do) and gets a
   zero action, i.e. what a fresh actor's mean commands: the PD targets sit at the action centre. Reported: the
   fraction of worlds that fell within ``seconds``.
@@ -143,6 +147,55 @@ def open_loop_survival(gait: str, *, num_envs: int = 512, seconds: float = 3.0, 
     return windows, up
 
 
+def trackable_windows(motion, probes: list[tuple[np.ndarray, np.ndarray]], *, seconds: float,
+                      max_gap: int = 6) -> np.ndarray:
+    """Window indices whose open-loop probes all held ``seconds``: every window takes the verdict of the probed
+    windows of its segment within ``max_gap`` frames (frames 0.02 s apart behave alike); none that close: dropped.
+    ``probes``: (window [n], seconds up [n]) pairs from ``open_loop_survival``."""
+    ends = motion.window_end.cpu().numpy()
+    segments = motion.segment_ids.cpu().numpy()[ends]
+    windows = np.concatenate([w for w, _ in probes])
+    held = np.concatenate([up for _, up in probes]) >= seconds - 1e-6
+    keep = []
+    for window in range(len(ends)):
+        near = (segments[windows] == segments[window]) & (np.abs(ends[windows] - ends[window]) <= max_gap)
+        if near.any() and held[near].all():
+            keep.append(window)
+    return np.asarray(keep, dtype=np.int32)
+
+
+def write_start_windows(path, start_windows: np.ndarray, report: dict) -> None:
+    """Store ``start_windows`` (and how they were chosen, ``start_windows_json``) in a dataset ``.npz``."""
+    import json
+
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files if k not in ("start_windows", "start_windows_json")}
+    np.savez_compressed(path, **arrays, start_windows=start_windows.astype(np.int32),
+                        start_windows_json=np.array(json.dumps(report)))
+
+
+def mark_start_windows(gait: str, *, num_envs: int = 512, passes: int = 2, seconds: float = 3.0,
+                       motion_file: str | None = None) -> dict:
+    """Run the physics pass (``passes`` × ``num_envs`` open-loop starts) and write the dataset's start windows."""
+    from newton_skate.motion.dataset import MotionDataset
+    from newton_skate.tasks import GAITS
+
+    path = REPO_ROOT / (motion_file or GAITS[gait]().amp.motion_file)
+    probes = [open_loop_survival(gait, num_envs=num_envs, seconds=seconds, seed=seed, motion_file=str(path))
+              for seed in range(passes)]
+    motion = MotionDataset(path)
+    keep = trackable_windows(motion, probes, seconds=seconds)
+    speed = motion.window_forward_speed.numpy()
+    report = {"rule": f"open-loop PD tracking from the window's state held {seconds} s in nominal physics "
+                      "(every probe within 6 frames of the window)",
+              "probes": int(sum(len(w) for w, _ in probes)), "windows": motion.num_windows,
+              "start_windows": int(len(keep)),
+              "probe_mean_up_s": float(np.mean(np.concatenate([u for _, u in probes]))),
+              "start_speed_max": float(speed[keep].max()) if len(keep) else None}
+    write_start_windows(path, keep, report)
+    return report
+
+
 def main(argv: list[str] | None = None) -> None:
     """Print the three probes of one or both gaits, one line each."""
     from newton_skate.amp.runner_cfg import RUNNER_CFGS
@@ -154,11 +207,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--probe", choices=("zero_action", "open_loop", "noise"), nargs="+",
                         default=["zero_action", "open_loop", "noise"])
     parser.add_argument("--action-std", type=float, default=None, help="noise probe std (default: the actor's initial)")
+    parser.add_argument("--mark-start-windows", action="store_true",
+                        help="run the physics pass instead and write the trackable start windows into the gaits' "
+                             "datasets (~5 min per 512 worlds on one CPU core)")
+    parser.add_argument("--passes", type=int, default=2, help="--mark-start-windows: passes of --num-envs starts")
     args = parser.parse_args(argv)
     import warp as wp
 
     wp.config.quiet = True
     torch.set_num_threads(1)
+    if args.mark_start_windows:
+        for gait in args.gait:
+            print(gait, mark_start_windows(gait, num_envs=args.num_envs, passes=args.passes), flush=True)
+        return
     for gait in args.gait:
         for name in args.probe:
             if name == "zero_action":

@@ -39,7 +39,7 @@ PROGRESS_COLUMNS = (
     "chunk_iterations", "chunk_env_steps", "chunk_gpu_minutes", "chunk_startup_s", "num_envs", "env_steps_per_s",
     "sim_step_counter",
     "mean_episode_length_s", "mean_task_reward", "mean_style_reward", "d_ref_minus_d_pi", "style_share",
-    "action_std", "learning_rate",
+    "action_std", "learning_rate", "kl_first", "kl_last", "lr_min", "lr_max",
 )
 """Fixed leading columns; ``term_<reason>`` (termination shares) and ``eval_*`` columns follow."""
 
@@ -104,6 +104,12 @@ def training_columns(iterations: list[dict], control_dt: float, last: int = STAT
         "style_share": mean(lambda it: first(it, ("episode", "Reward/style_share"))),
         "action_std": mean(lambda it: it.get("action_std")),
         "learning_rate": tail[-1].get("learning_rate", math.nan),
+        # PPO's health: the KL before the first gradient step (~0) and at the end of the update (near desired_kl),
+        # and the learning-rate range within an update (the logged rate is only where the last mini-batch left it)
+        "kl_first": mean(lambda it: first(it, ("episode", "PPO/kl_first"))),
+        "kl_last": mean(lambda it: first(it, ("episode", "PPO/kl_last"))),
+        "lr_min": mean(lambda it: first(it, ("episode", "PPO/lr_min"))),
+        "lr_max": mean(lambda it: first(it, ("episode", "PPO/lr_max"))),
         "env_steps_per_s": mean(lambda it: it["env_steps"] / max(it["collect_s"] + it["learn_s"], 1e-9)),
     }
     names = dict.fromkeys(k for it in tail for k in it.get("episode", {}) if k.startswith("Episode_Termination/"))
