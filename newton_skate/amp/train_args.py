@@ -24,7 +24,7 @@ from newton_skate.cli import default_hint
 GPU_DEFAULT_ENVS = 4096
 CPU_DEFAULT_ENVS = 64
 CPU_DEFAULT_ITERATIONS = 10
-"""A smoke-size CPU run (~20-40 s of CPU per 64-env iteration, 2026-12-15); the paper's run needs a GPU."""
+"""A smoke-size CPU run (10-18 s per 64-env iteration on 2 cores, 2026-12-16); the paper's run needs a GPU."""
 _AMP_DEFAULTS = {f.name: f.default for f in dataclasses.fields(AMPCfg) if f.default is not dataclasses.MISSING}
 _LEARNER_DEFAULTS = {f.name: f.default for f in dataclasses.fields(AMPRunnerCfg)
                      if f.default is not dataclasses.MISSING}
