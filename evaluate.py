@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import tyro
 
-from newton_skate.cli import VERBOSE_HELP, run_main
+from newton_skate.cli import VERBOSE_HELP, dataclass_flags, one_line_parse_errors, run_main
 
 
 def main(argv: list[str]) -> None:
     """Parse the command line, validate it (before anything is built) and evaluate."""
     from newton_skate.eval.evaluation import EvalArgs, run_evaluation
 
-    args = tyro.cli(EvalArgs, args=argv, prog="python evaluate.py", config=(tyro.conf.AvoidSubcommands,),
-                    description=f"Evaluate one gait's policy with the paper's protocols. {VERBOSE_HELP}")
+    with one_line_parse_errors(flags=dataclass_flags(EvalArgs)):  # a mistyped flag gets a "did you mean"
+        args = tyro.cli(EvalArgs, args=argv, prog="python evaluate.py", config=(tyro.conf.AvoidSubcommands,),
+                        description=f"Evaluate one gait's policy with the paper's protocols. {VERBOSE_HELP}")
     run_evaluation(args)
 
 

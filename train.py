@@ -13,7 +13,16 @@ import os
 
 import tyro
 
-from newton_skate.cli import VERBOSE_HELP, check_train_args, claim_run_folder, remove_on_failure, run_main, say
+from newton_skate.cli import (
+    VERBOSE_HELP,
+    check_train_args,
+    claim_run_folder,
+    dataclass_flags,
+    one_line_parse_errors,
+    remove_on_failure,
+    run_main,
+    say,
+)
 
 
 def main(argv: list[str]) -> None:
@@ -21,9 +30,10 @@ def main(argv: list[str]) -> None:
     from newton_skate.amp import training
     from newton_skate.amp.train_args import TRAIN_EXAMPLES, TrainCommand
 
-    command = tyro.cli(TrainCommand, args=argv, prog="python train.py",
-                       config=(tyro.conf.AvoidSubcommands, tyro.conf.OmitArgPrefixes),
-                       description=f"Train one gait with AMP-PPO. {VERBOSE_HELP}\n\n{TRAIN_EXAMPLES}")
+    with one_line_parse_errors(flags=dataclass_flags(TrainCommand)):  # a mistyped flag gets a "did you mean"
+        command = tyro.cli(TrainCommand, args=argv, prog="python train.py",
+                           config=(tyro.conf.AvoidSubcommands, tyro.conf.OmitArgPrefixes),
+                           description=f"Train one gait with AMP-PPO. {VERBOSE_HELP}\n\n{TRAIN_EXAMPLES}")
     args = command.to_args()
     check_train_args(args)
     training.discriminator_overrides(args)  # --disc-* flags: one-line errors before anything is built

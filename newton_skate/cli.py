@@ -15,6 +15,8 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import functools
 import io
 import logging
 import os
@@ -73,7 +75,7 @@ def run_main(entry: Callable[[list[str]], object], argv: Sequence[str] | None = 
         # by Python as a 10-line "Exception ignored in ..." block before our one "interrupted" line
         sys.unraisablehook = _drop_keyboard_interrupts(sys.unraisablehook)
     try:
-        with contextlib.nullcontext() if verbose else one_line_parse_errors():
+        with one_line_parse_errors():
             entry(args)
     except KeyboardInterrupt:
         _close_recordings()
@@ -225,33 +227,51 @@ _VALUE_KINDS = {"INT": "an integer", "FLOAT": "a number", "PATH": "a path", "STR
 
 
 @contextlib.contextmanager
-def one_line_parse_errors():
+def one_line_parse_errors(flags: Sequence[str] = ()):
     """While active, tyro's boxed parse errors (a wrong choice, a mistyped flag, a non-integer) become a
-    ``CliError`` of one line, through tyro's parse-error hook (``tyro._errors.on_parse_error``, tyro 1.0.17).
+    ``CliError`` of one line, through tyro's parse-error hook (``tyro._errors.on_parse_error``, tyro 1.0.17);
+    ``flags`` (the command's, ``dataclass_flags``) give a mistyped flag a "did you mean". Off with --verbose.
 
     tyro marks the hook as experimental: a tyro without it keeps its own boxes (tests/cli/test_mistakes.py fails).
     """
     try:
         from tyro import _errors
     except ImportError:
+        _errors = None
+    if _errors is None or _verbose:
         yield
         return
-    with _errors.on_parse_error(_raise_parse_error):
+    with _errors.on_parse_error(functools.partial(_raise_parse_error, flags=tuple(flags))):
         yield
 
 
-def _raise_parse_error(event) -> None:
+def dataclass_flags(cls) -> list[str]:
+    """The ``--flags`` of dataclass ``cls``'s fields, nested dataclasses flattened (tyro's ``OmitArgPrefixes``)."""
+    flags = []
+    for f in dataclasses.fields(cls):
+        if f.default_factory is not dataclasses.MISSING and dataclasses.is_dataclass(f.default_factory):
+            flags += dataclass_flags(f.default_factory)
+        else:
+            flags.append("--" + f.name.replace("_", "-"))
+            if isinstance(f.default, bool):  # tyro's flag pair
+                flags.append("--no-" + f.name.replace("_", "-"))
+    return flags
+
+
+def _raise_parse_error(event, *, flags: tuple[str, ...] = ()) -> None:
     """tyro hook: raise the ``CliError`` that says what was wrong with the command line in one line."""
     try:
-        message = parse_error_message(event)
+        message = parse_error_message(event, flags=flags)
     except Exception:  # the event's fields are tyro internals: if they changed, still one line
         message = None
     prog = getattr(event, "prog", "the command")
     raise CliError(message or f"the command line could not be parsed ({type(event).__name__}); see `{prog} --help`")
 
 
-def parse_error_message(event) -> str | None:
+def parse_error_message(event, *, flags: Sequence[str] = ()) -> str | None:
     """The one-line text of a tyro ``ParseErrorEvent`` (None for a kind this function does not know)."""
+    import difflib
+
     from tyro import _errors
 
     help_hint = f"`{event.prog} --help` lists the options"
@@ -259,10 +279,12 @@ def parse_error_message(event) -> str | None:
         choices = sorted(c for c in event.choices if c != "None")
         return f"{event.argument.display_name()} {event.value!r}: not one of {', '.join(choices)}"
     if isinstance(event, _errors.UnrecognizedArgs):
-        flags = [t for t in event.tokens if t.startswith("-")]  # `--num-env 3`: the 3 is not news
-        what = "option" if flags else "argument"
-        words = flags or event.tokens
-        return f"unrecognized {what}{'s' if len(words) > 1 else ''} {' '.join(words)}; {help_hint}"
+        given = [t.split("=", 1)[0] for t in event.tokens if t.startswith("-")]  # `--num-env 3`: not the 3
+        what = "option" if given else "argument"
+        words = given or event.tokens
+        close = [m for word in given for m in difflib.get_close_matches(word, flags, n=1, cutoff=0.6)]
+        guess = f" (did you mean {' '.join(close)}?)" if close else ""
+        return f"unrecognized {what}{'s' if len(words) > 1 else ''} {' '.join(words)}{guess}; {help_hint}"
     if isinstance(event, _errors.MissingArgs):
         names = [a.arg.display_name() for a in event.missing_arguments]
         return f"missing {', '.join(names)} (required); {help_hint}"
