@@ -36,9 +36,12 @@ def test_exploration_noise_step_pays(probes):
 
 
 @pytest.mark.slow
-def test_without_the_clip_push_noise_costs():
+def test_without_the_clip_push_noise_still_pays():
+    """With Push centred on its pose, trackable starts and the small initial std, the paper's Push table pays under
+    the initial noise before any clip (it cost -0.42 per step with the crouch centre, all starts and std 0.5), so the
+    clip is a guard, not what keeps a living step positive (docs/rewards.md)."""
     noise = RUNNER_CFGS["push"]().init_noise_std
     (unclipped,) = probe_rewards("push", action_stds=(noise,), num_envs=NUM_ENVS, steps=STEPS,
                                  only_positive_rewards=False)
     assert unclipped.task == pytest.approx(unclipped.task_unclipped, abs=1e-6)
-    assert unclipped.task < 0.0, "the paper's Push table under exploration noise: penalties outweigh survival"
+    assert unclipped.task > 0.0, "the paper's Push table under the initial exploration noise"

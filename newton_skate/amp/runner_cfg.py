@@ -132,7 +132,9 @@ class PPOCfg:
     gamma: float = 0.99
     lam: float = 0.95
     value_loss_coef: float = 1.0
-    entropy_coef: float = 0.01
+    entropy_coef: float = 0.002
+    """Entropy bonus (ours: the 0.01 of 2026-12-15 drifted the std up 0.50 -> 0.57; public AMP codes use 0-0.005).
+    With a small std its gradient on the std (∝ 1/std) is strong, and ``AMPRunnerCfg.noise_std_range`` caps it."""
     learning_rate: float = 1.0e-3
     """Initial learning rate; the adaptive schedule then scales it to keep the KL near ``desired_kl``."""
     max_grad_norm: float = 1.0
@@ -175,10 +177,15 @@ class AMPRunnerCfg:
     actor_hidden_dims: tuple[int, ...] = (512, 256, 128)
     critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
     activation: str = "elu"
-    init_noise_std: float = 0.5
-    """Initial std of the Gaussian action distribution, in units of the gait's action ranges (ours: at 1.0 random
-    actions topple the robot in 0.72 s (Pump, CPU probe), at 0.5 in 0.93 s, with more task reward per step;
-    ``python -m newton_skate.tasks.reward_probe``)."""
+    init_noise_std: float = 0.15
+    """Initial std of the Gaussian action distribution, in units of the gait's action ranges. Chosen by the first
+    episode's length under that noise alone (``python -m newton_skate.env.start_probes --probe noise``, 32 CPU
+    worlds, 2026-12-16): Pump 0.5 → 0.79 s, 0.25 → 1.31 s, 0.15 → 2.51 s, 0.1 → no fall in 3 s; Push (centred,
+    trackable starts) 0.5 → 0.69 s, 0.15 → 1.18 s, 0.1 → 2.22 s, 0.07 → 2.76 s. Pump 0.15 and Push 0.1 are both
+    ~0.05 rad on the legs (their ranges differ), like the ≈0.05 of public AMP codes (docs/decisions.md)."""
+    noise_std_range: tuple[float, float] = (0.02, 0.3)
+    """Clamp of the learned std (rsl-rl's ``std_range``): the ceiling (2x the initial) keeps the entropy bonus from
+    raising the noise back to where it topples the robot; the floor keeps some exploration."""
     obs_normalization: bool = True
     """Empirical observation normalization in actor and critic (folded into the ONNX export)."""
     policy_obs_groups: tuple[str, ...] = ("policy",)
@@ -204,7 +211,8 @@ def push_glide_runner_cfg(task: SkateTaskCfg | None = None) -> AMPRunnerCfg:
 
         task = push_glide_cfg()
     _check_gait(task, "push")
-    return AMPRunnerCfg(experiment_name="t1_push_glide", amp=AMPCfg.from_task(task.amp))
+    return AMPRunnerCfg(experiment_name="t1_push_glide", amp=AMPCfg.from_task(task.amp), init_noise_std=0.1,
+                        noise_std_range=(0.02, 0.2))
 
 
 def _check_gait(task: SkateTaskCfg, gait: str) -> None:
@@ -235,6 +243,7 @@ def build_train_cfg(cfg: AMPRunnerCfg) -> dict[str, Any]:
             "distribution_cfg": {
                 "class_name": "GaussianDistribution",
                 "init_std": cfg.init_noise_std,
+                "std_range": list(cfg.noise_std_range),
                 "std_type": "scalar",
             },
         },

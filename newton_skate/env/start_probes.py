@@ -191,7 +191,7 @@ def mark_start_windows(gait: str, *, num_envs: int = 512, passes: int = 2, secon
               "probes": int(sum(len(w) for w, _ in probes)), "windows": motion.num_windows,
               "start_windows": int(len(keep)),
               "probe_mean_up_s": float(np.mean(np.concatenate([u for _, u in probes]))),
-              "start_speed_max": float(speed[keep].max()) if len(keep) else None}
+              "start_speed_max": float(speed[keep].max()) if len(keep) else None, "seeds": list(range(passes))}
     write_start_windows(path, keep, report)
     return report
 
