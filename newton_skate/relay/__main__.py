@@ -1,8 +1,9 @@
-"""``python -m newton_skate.relay handover|show|evaluate|pack-cache|unpack-cache`` (the training relay's commands).
+"""``python -m newton_skate.relay handover|show|evaluate|plot|pack-cache|unpack-cache`` (the training relay's commands).
 
     python -m newton_skate.relay handover --run logs/pump/<run> --out policies/pump [--gpu-minutes X]
     python -m newton_skate.relay show policies/pump
     python -m newton_skate.relay evaluate policies/pump --time-scale 0.05 --trials 2
+    python -m newton_skate.relay plot policies/pump [--out docs/figures/relay_pump.png]   # learning curves
     python -m newton_skate.relay pack-cache .warp_cache $OUT
     python -m newton_skate.relay unpack-cache .warp_cache_parts .warp_cache
     python -m newton_skate.relay apply <files_at>   # here: unpack a GPU chunk's relay_<gait>.tar + cache parts
@@ -40,6 +41,12 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("--device", default=None)
     e.add_argument("--trials", type=int, default=16)
     e.add_argument("--time-scale", type=float, default=1.0)
+    f = sub.add_parser("plot", help="draw a relay's learning curves (progress.csv + the chunks' iteration logs)")
+    f.add_argument("path", type=Path, help="the relay folder, policies/<gait>")
+    f.add_argument("--out", type=Path, help="the figure (default: docs/figures/relay_<gait>.png of the checkout)")
+    f.add_argument("--logs", type=Path, action="append", default=[],
+                   help="also look for <LOGS>/<run>/iterations.jsonl here (repeatable; logs/relay/ and "
+                        "benchmarks/results/*/ are searched anyway)")
     p = sub.add_parser("pack-cache", help="pack a Warp kernel cache into <= 16 MiB tar parts")
     p.add_argument("cache_dir", type=Path)
     p.add_argument("out_dir", type=Path)
@@ -100,6 +107,12 @@ def _run(args) -> int:
         result = handover_evaluation(gait, args.path, device=device, trials=args.trials, time_scale=args.time_scale)
         result.pop("engine")
         print(json.dumps(result, indent=2))
+    elif args.command == "plot":
+        from newton_skate.relay.plot import plot_relay
+
+        drawn = plot_relay(args.path, args.out, log_roots=args.logs)
+        runs = ", ".join(sorted(drawn.iteration_logs)) or "none"
+        print(f"wrote {drawn.path} ({len(drawn.series)} series; chunk iteration logs: {runs})")
     elif args.command == "pack-cache":
         from newton_skate.relay.warp_cache import pack
 
