@@ -149,6 +149,7 @@ def _heading_speed(quat_xyzw: np.ndarray, lin_vel_w: np.ndarray) -> np.ndarray:
 
 def test_reference_start_agrees_with_the_command_and_its_velocities_read_back():
     dataset = MotionDataset(default_dataset_path("push"), device="cpu", seed=0)
+    dataset.start_windows = None  # every window a start: the speed match over the whole range
     env = SkateEnv(GAITS["push"](), num_envs=8, device="cpu", seed=5, motion=dataset, reference_init_fraction=1.0)
     s = env.sim.buffers
     for speed in (0.0, 1.0):
@@ -164,6 +165,18 @@ def test_reference_start_agrees_with_the_command_and_its_velocities_read_back():
         np.testing.assert_allclose(s.root_ang_vel_w.numpy(), states["root_ang_vel_w"], atol=1e-4)
     assert np.abs(states["root_ang_vel_w"]).max() > 0.05  # the moving frames turn: the COM term matters
     env.set_command()
+
+
+def test_a_command_faster_than_the_trackable_starts_starts_from_the_fastest_of_them():
+    dataset = MotionDataset(default_dataset_path("push"), device="cpu", seed=0)
+    fastest = float(dataset.window_forward_speed[dataset.start_windows].max())
+    env = SkateEnv(GAITS["push"](), num_envs=8, device="cpu", seed=5, motion=dataset, reference_init_fraction=1.0)
+    env.set_command((1.0, 0.0, 0.0))
+    env.reset()
+    speeds = dataset.window_forward_speed.numpy()[env._reference_window.numpy()]
+    env.close()
+    assert set(env._reference_window.numpy().tolist()) <= set(dataset.start_windows.tolist())
+    assert np.all(np.abs(speeds - fastest) <= env.reference_speed_tolerance + 1e-6), (speeds, fastest)
 
 
 def test_shin_contact_is_penalized_and_a_trunk_contact_ends_the_episode():
