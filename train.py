@@ -1,6 +1,6 @@
 """Train a roller-skating policy with AMP-PPO: ``python train.py --gait pump|push [options]``.
 
-``--help`` lists every option (newton_skate/amp/training.py). On a CPU the default is a small run (64 envs,
+``--help`` lists every option (newton_skate/training/train.py). On a CPU the default is a small run (64 envs,
 10 iterations); the full run is ``--num-envs 4096`` (the GPU default) and 30000 iterations. Multi-GPU:
 ``torchrun --nproc_per_node=N train.py --gait pump --distributed``.
 """
@@ -15,7 +15,6 @@ import tyro
 
 from newton_skate.cli import (
     VERBOSE_HELP,
-    check_train_args,
     claim_run_folder,
     dataclass_flags,
     one_line_parse_errors,
@@ -27,15 +26,15 @@ from newton_skate.cli import (
 
 def main(argv: list[str]) -> None:
     """Parse and validate the command line (before anything is built), then train."""
-    from newton_skate.amp import training
-    from newton_skate.amp.train_args import TRAIN_EXAMPLES, TrainCommand
+    from newton_skate.training import train as training
+    from newton_skate.training.train_args import TRAIN_EXAMPLES, TrainCommand
 
     with one_line_parse_errors(flags=dataclass_flags(TrainCommand)):  # a mistyped flag gets a "did you mean"
         command = tyro.cli(TrainCommand, args=argv, prog="python train.py",
                            config=(tyro.conf.AvoidSubcommands, tyro.conf.OmitArgPrefixes),
                            description=f"Train one gait with AMP-PPO. {VERBOSE_HELP}\n\n{TRAIN_EXAMPLES}")
     args = command.to_args()
-    check_train_args(args)
+    training.check_train_args(args)
     training.discriminator_overrides(args)  # --disc-* flags: one-line errors before anything is built
     device, _, _ = training.resolve_device(args)
     rank0 = int(os.environ.get("RANK", "0")) == 0

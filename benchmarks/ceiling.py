@@ -33,7 +33,7 @@ import torch
 import tyro
 import warp as wp
 
-from benchmarks.measure import (
+from benchmarks.common import (
     NAN,
     BenchmarkRow,
     BenchmarkSettings,

@@ -113,7 +113,7 @@ def parse_setting(text: str) -> tuple[str, dict]:
 
 def collect_windows(args: Args) -> tuple[torch.Tensor, object]:
     """Build the env and learner as train.py does; return (windows ``[rollouts, num_envs * steps, dim]``, runner)."""
-    from newton_skate.amp.training import TrainArgs, build_run
+    from newton_skate.training.train import TrainArgs, build_run
 
     log_root = Path(tempfile.mkdtemp(prefix="disc_saturation_"))
     train_args = TrainArgs(gait=args.gait, num_envs=args.num_envs, max_iterations=1, device=args.device,
@@ -213,7 +213,7 @@ def main(args: Args) -> Path:
     windows_path = args.out / f"windows_{args.gait}.pt"
     if args.windows is not None:
         windows = torch.load(args.windows, map_location="cpu")
-        from newton_skate.amp.training import TrainArgs, build_run
+        from newton_skate.training.train import TrainArgs, build_run
 
         # a 1-world run for the learner, its reference data and the gait's config (no rollouts needed)
         train_args = TrainArgs(gait=args.gait, num_envs=1, max_iterations=1, device=args.device, seed=args.seed,

@@ -17,7 +17,8 @@ from pathlib import Path
 import tyro
 import warp as wp
 
-from benchmarks.measure import BenchmarkRow, BenchmarkSettings, default_tag, measure_config, resolve_device
+from benchmarks.common import BenchmarkRow, BenchmarkSettings, default_tag, resolve_device
+from benchmarks.measure import measure_config
 from benchmarks.report import append_csv_row, format_rows
 
 

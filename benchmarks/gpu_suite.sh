@@ -26,7 +26,7 @@ if [ "$tiny" = 1 ]; then
   dev=(--device cpu)
 else
   gpu="$(nvidia-smi --query-gpu=name --format=csv,noheader | head -1)"
-  # the same slug as benchmarks.measure.default_tag: lower case, runs of other characters -> "-"
+  # the same slug as benchmarks.common.default_tag: lower case, runs of other characters -> "-"
   tag="$(echo "$gpu" | tr 'A-Z' 'a-z' | sed -E 's/[^a-z0-9]+/-/g; s/^-+|-+$//g')_$day"
   dev=()
 fi

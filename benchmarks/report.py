@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from benchmarks.measure import COLUMNS, BenchmarkRow, is_finite_rate
+from benchmarks.common import COLUMNS, BenchmarkRow, is_finite_rate
 
 PAPER_STEPS_PER_S = {1: 2.91e4, 3: 1.49e4, 9: 7.13e3, 15: 3.97e3}
 """Isaac Lab env-steps/s of the paper, by slices per wheel."""

@@ -29,7 +29,8 @@ import torch
 import tyro
 import warp as wp
 
-from benchmarks.measure import _random_actions, default_tag, resolve_device, shared_stream, synchronize
+from benchmarks.common import default_tag, resolve_device, shared_stream, synchronize
+from benchmarks.measure import _random_actions
 
 
 @dataclass(kw_only=True)
@@ -130,9 +131,8 @@ class SoakChecks:
 
 def run_soak(args: SoakArgs) -> dict:
     """Step the env with random actions, accumulate the checks on the device; return (and write) the report."""
-    from newton_skate.kernels.terminations import TerminationReason
-
     from newton_skate.env.skate_env import TERMINATION_NAMES, SkateEnv
+    from newton_skate.kernels.terminations import TerminationReason
     from newton_skate.motion.dataset import MotionDataset, default_dataset_path
     from newton_skate.sim.simulator import SimConfig
     from newton_skate.tasks import GAITS

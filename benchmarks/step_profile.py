@@ -21,7 +21,8 @@ from pathlib import Path
 import tyro
 import warp as wp
 
-from benchmarks.measure import SyncTimer, _random_actions, default_tag, resolve_device, shared_stream, synchronize
+from benchmarks.common import default_tag, resolve_device, shared_stream, synchronize
+from benchmarks.measure import SyncTimer, _random_actions
 
 PARTS = {
     "domain randomization (every interval_steps)": ("env", "_apply_pending_randomization"),

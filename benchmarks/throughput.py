@@ -31,15 +31,8 @@ import tyro
 import warp as wp
 
 from benchmarks.ceiling import ceiling_rows
-from benchmarks.measure import (
-    BenchmarkRow,
-    BenchmarkSettings,
-    default_tag,
-    measure_config,
-    new_row,
-    resolve_device,
-    slice_count,
-)
+from benchmarks.common import BenchmarkRow, BenchmarkSettings, default_tag, new_row, resolve_device, slice_count
+from benchmarks.measure import measure_config
 from benchmarks.report import (
     append_csv_row,
     check_targets,

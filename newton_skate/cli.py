@@ -3,11 +3,15 @@
 - **One-line errors.** ``run_main`` turns a user's mistake into ``error: <problem and what to do>`` on stderr and
   a non-zero exit (2 for a bad argument, 1 otherwise), never a traceback; an unexpected exception is also one
   line, naming its type and pointing at ``--verbose``, which shows the full traceback.
-- **Fail fast.** The ``check_*`` / ``resolve_*`` functions validate devices, wheel models, checkpoints, motion
-  files and sizes *before* any environment is built (building one costs 10-20 s on a CPU), so a mistake is
-  answered in about the time it takes to import torch.
+- **Fail fast.** The ``check_*`` / ``resolve_*`` functions validate devices, sizes and paths *before* any
+  environment is built (building one costs 10-20 s on a CPU), so a mistake is answered in about the time it takes
+  to import torch. The checks that need to know the package's data stand on their own floors and raise
+  ``CliError`` from there: wheel models (``robot/asset_check.py``), checkpoints and relay folders
+  (``checkpoints/files.py``), train.py's arguments and motion files (``training/train.py``).
 - **Quiet by default.** Warp's banner, kernel-load lines and missing-driver warning, the ONNX exporter's
   torchvision notes and known library deprecation warnings are hidden; ``--verbose`` brings them back.
+- **Bottom floor.** This module imports nothing of the package (docs/architecture.md), so every entry point and
+  every layer can use it.
 - **Interrupts.** Ctrl-C and SIGTERM raise ``KeyboardInterrupt`` so entry points can close their outputs
   (checkpoint + TensorBoard writer, .rrd recordings, a partial report); the process then exits 130.
 """
@@ -25,9 +29,14 @@ import shutil
 import signal
 import sys
 import tempfile
+import time
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+
+PROCESS_START = time.time()
+"""Roughly when this process started (every entry point imports this module first): a relay chunk's wall clock
+where ``/proc`` cannot tell (``relay/handover.py``)."""
 
 VERBOSE_FLAG = "--verbose"
 VERBOSE_HELP = "Add --verbose to show library logs and full tracebacks."
@@ -143,7 +152,8 @@ def pxr_error_summary(text: str) -> str:
     return before + (" " if before and not before.endswith("(") else "") + messages + text[found[-1].end():]
 
 
-def _first_line(error: BaseException, limit: int = 100) -> str:
+def first_line(error: BaseException, limit: int = 100) -> str:
+    """The first line of ``error``'s message, cut to ``limit`` characters."""
     text = (str(error).strip().splitlines() or [""])[0]
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
@@ -339,131 +349,6 @@ def resolve_device(device: str | None, *, flag: str = "--device") -> str:
     return f"cuda:{index}"
 
 
-def authored_wheel_models(usd_path: Path | None = None) -> list[str]:
-    """The wheel models the USD asset has variants for (``slices:9`` form), read from the asset."""
-    from pxr import Usd
-
-    from newton_skate.usd.author import ROOT_PATH, VARIANT_SET
-
-    if usd_path is None:
-        from newton_skate import USD_DIR
-
-        usd_path = USD_DIR / "t1_skate.usda"
-    if not Path(usd_path).is_file():
-        raise CliError(f"USD asset {usd_path} does not exist; run `python -m newton_skate.usd author` first",
-                       exit_code=1)
-    try:
-        stage = Usd.Stage.Open(str(usd_path))
-    except Exception as error:  # pxr's Tf.ErrorException: the parser's message sits in a long C++ trace
-        raise CliError(f"USD asset {usd_path} is not a readable USD layer ({pxr_error_summary(str(error))}); rerun "
-                       "`python -m newton_skate.usd author`", exit_code=1) from None
-    root = stage.GetPrimAtPath(ROOT_PATH) if stage is not None else None
-    if root is None or not root.IsValid() or not root.GetVariantSets().HasVariantSet(VARIANT_SET):
-        raise CliError(f"USD asset {usd_path} is not a newton-skate asset (no {ROOT_PATH} wheel-model variants); "
-                       "rerun `python -m newton_skate.usd author`", exit_code=1)
-    names = [name.replace("_", ":") for name in root.GetVariantSets().GetVariantSet(VARIANT_SET).GetVariantNames()]
-    slices = sorted((n for n in names if n.startswith("slices:")), key=lambda n: int(n.partition(":")[2] or 0))
-    return slices + sorted(n for n in names if not n.startswith("slices:"))
-
-
-def check_wheel_model(text: str, *, flag: str = "--wheel-model", simulated: bool = True) -> str:
-    """Parse ``text`` (``slices:N``, ``sphere``, ``barrel``, ``mesh``); for a ``simulated`` model also check the
-    asset has it. Return the canonical name."""
-    from newton_skate.robot.skate import WheelModel
-
-    try:
-        model = WheelModel.parse(text)
-    except ValueError as error:
-        raise CliError(f"{flag}: {error}") from None
-    if simulated:
-        authored = authored_wheel_models()
-        if str(model) not in authored:
-            raise CliError(
-                f"{flag} {text}: the robot asset has no such wheel model; choose one of {', '.join(authored)} "
-                "(more slice counts: add them to SUPPORTED_SLICE_COUNTS_HINT in newton_skate/robot/skate.py and "
-                "rerun `python -m newton_skate.usd author`)")
-    return str(model)
-
-
-def _checkpoint_iteration(path: Path) -> int:
-    match = re.fullmatch(r"model_(\d+)\.pt", path.name)
-    return int(match.group(1)) if match else -1
-
-
-def resolve_checkpoint(text: str | Path, *, gait: str | None = None, flag: str = "--checkpoint") -> Path:
-    """Return the checkpoint file ``text`` names: a ``model_<it>.pt``, or a run folder (its latest one).
-
-    The file is opened here, so a truncated or corrupt file, a file that is not a newton-skate checkpoint, or
-    one of the other gait is refused before any environment is built.
-    """
-    path = Path(text).expanduser()
-    if not path.exists():
-        raise MissingInputError(f"{flag} {path} does not exist (pass logs/<gait>/<run>/model_<it>.pt or the run "
-                                "folder)")
-    if path.is_dir():
-        models = sorted((p for p in path.glob("model_*.pt") if _checkpoint_iteration(p) >= 0),
-                        key=_checkpoint_iteration)
-        if not models:
-            raise CliError(f"{flag} {path} is a folder without model_<it>.pt checkpoints")
-        path = models[-1]
-        say(f"{flag}: using {path} (the latest of {len(models)} checkpoint(s) in the folder)")
-    check_checkpoint_file(path, gait=gait, flag=flag)
-    return path
-
-
-def check_checkpoint_file(path: Path, *, gait: str | None = None, flag: str = "--checkpoint") -> dict:
-    """Load ``path`` on the CPU and check it is a readable newton-skate checkpoint (of ``gait``); return it."""
-    import torch
-
-    try:
-        saved = torch.load(path, weights_only=False, map_location="cpu")
-    except Exception as error:  # truncated zips, pickles and random bytes raise many types
-        raise CliError(f"{flag} {path}: not a readable PyTorch checkpoint, the file is truncated or corrupt "
-                       f"({type(error).__name__}: {_first_line(error)})", exit_code=1) from None
-    if not isinstance(saved, dict) or "actor_state_dict" not in saved:
-        raise CliError(f"{flag} {path}: not an rsl-rl checkpoint (no actor_state_dict); pass a model_<it>.pt "
-                       "written by train.py", exit_code=1)
-    meta = (saved.get("infos") or {}).get("newton_skate")
-    if meta is None:
-        raise CliError(f"{flag} {path}: not a newton-skate checkpoint (no gait/layout metadata)", exit_code=1)
-    if gait is not None and meta.get("gait") != gait:
-        raise CliError(f"{flag} {path}: checkpoint of the {meta.get('gait')} gait, this run is --gait {gait}")
-    if gait is not None and "layout_signature" in meta:
-        import types
-
-        from newton_skate.env.contract import layout_signature
-        from newton_skate.tasks import GAITS
-
-        expected = layout_signature(types.SimpleNamespace(cfg=GAITS[gait]()))  # what the env's contract will say
-        if meta["layout_signature"] != expected:
-            raise CliError(f"{flag} {path}: trained with another observation/action layout "
-                           f"({meta['layout_signature']}, this code: {expected}): history length, observation terms, "
-                           "joints or action scales "
-                           "changed since; retrain, or use the code version it was trained with", exit_code=1)
-    return saved
-
-
-def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--motion-file") -> None:
-    """Open an AMP dataset (``data/motions/<gait>_glide.npz``) and check it is one, of ``gait``."""
-    import zipfile
-
-    from newton_skate.motion.dataset import MotionDataset
-
-    if Path(path).suffix.lower() != ".npz":
-        raise CliError(f"{flag} {path}: expected an .npz AMP dataset (data/motions/<gait>_glide.npz); a GMR clip "
-                       "becomes one with `python -m newton_skate.motion build --gait <gait> --source <clip>`")
-    try:
-        dataset = MotionDataset(path, device="cpu")
-    except FileNotFoundError as error:
-        raise MissingInputError(f"{flag}: {error}") from None
-    except (ValueError, KeyError, OSError, zipfile.BadZipFile, EOFError) as error:
-        raise CliError(f"{flag} {path}: not a newton-skate motion dataset ({type(error).__name__}: "
-                       f"{_first_line(error)}); build one with `python -m newton_skate.motion build`",
-                       exit_code=1) from None
-    if gait is not None and dataset.gait != gait:
-        raise CliError(f"{flag} {path}: dataset of the {dataset.gait} gait, this run is --gait {gait}")
-
-
 def check_input_file(path: Path | None, *, flag: str, suffixes: tuple[str, ...] = ()) -> None:
     """Raise ``CliError`` unless ``path`` is None or an existing file (with one of ``suffixes``)."""
     if path is None:
@@ -489,18 +374,6 @@ def check_output_file(path: Path | None, *, flag: str, suffixes: tuple[str, ...]
     if existing is not None and (not existing.is_dir() or not os.access(existing, os.W_OK)):
         raise CliError(f"{flag} {path}: cannot write under {existing}")
     return path.resolve()
-
-
-def resolve_policy_source(text: str | Path, *, gait: str | None = None, flag: str = "--checkpoint") -> Path:
-    """A policy to load: a relay folder (``policies/<gait>`` holding ``state.pt``) or its ``state.pt`` as given,
-    else a checkpoint file or run folder through ``resolve_checkpoint``."""
-    path = Path(text).expanduser()
-    if path.name == "state.pt" and path.is_file() or path.is_dir() and (path / "state.pt").is_file():
-        return path
-    if path.is_dir() and not any(path.glob("model_*.pt")):
-        raise CliError(f"{flag} {path} is a folder with neither model_<it>.pt checkpoints (a training run) nor "
-                       "state.pt (a relay folder)")
-    return resolve_checkpoint(path, gait=gait, flag=flag)
 
 
 @contextlib.contextmanager
@@ -543,27 +416,3 @@ def claim_run_folder(folder: Path, *, overwrite: bool, resume: Path | None = Non
         raise CliError(f"--overwrite would delete {resume}, the checkpoint --resume reads; use a new --run-name")
     shutil.rmtree(folder)
     say(f"--overwrite: deleted the earlier run in {folder}")
-
-
-def check_train_args(args) -> None:
-    """Validate ``TrainArgs`` before anything is built; resolve ``--resume`` (a run folder → its latest
-    checkpoint) in place."""
-    from newton_skate.amp.training import resolve_device as resolve_train_device
-
-    for flag, value in (("--num-envs", args.num_envs), ("--max-iterations", args.max_iterations),
-                        ("--num-steps-per-env", args.num_steps_per_env), ("--save-interval", args.save_interval),
-                        ("--handover-trials", getattr(args, "handover_trials", None))):
-        check_positive(flag, value)
-    for flag, value in (("--max-minutes", args.max_minutes),
-                        ("--handover-time-scale", getattr(args, "handover_time_scale", None))):
-        check_positive(flag, value, integer=False)
-    if args.device is not None:
-        args.device = resolve_device(args.device)
-    resolve_train_device(args)  # torchrun / --distributed consistency
-    args.wheel_model = check_wheel_model(args.wheel_model)
-    if args.motion_file is not None:
-        check_motion_dataset(args.motion_file, gait=args.gait)
-    if args.resume is not None:
-        args.resume = resolve_policy_source(args.resume, gait=args.gait, flag="--resume")
-    if args.log_root.exists() and not args.log_root.is_dir():
-        raise CliError(f"--log-root {args.log_root} is a file, not a folder")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from newton_skate.amp.runner_cfg import RUNNER_CFGS
-from newton_skate.tasks.reward_probe import probe_rewards
+from newton_skate.analysis.reward_probe import probe_rewards
 
 NUM_ENVS, STEPS = 8, 30
 

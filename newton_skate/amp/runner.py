@@ -2,10 +2,12 @@
 carry the policy contract so a checkpoint from another gait or observation layout is refused, an optional
 wall-clock budget (``learn(..., time_budget_s=...)``) that ends training after the iteration that crosses it,
 training state that survives a resume (the env's curriculum simulation-step counter and PPO's adaptive learning
-rate are stored in every checkpoint and restored on load), resuming from a relay folder (``policies/<gait>``,
-``newton_skate/relay``) as well as from a checkpoint file, and a per-iteration summary
+rate are stored in every checkpoint and restored on load), and a per-iteration summary
 (``<log_dir>/iterations.jsonl``: episode length, termination shares, task/style reward, D(ref), D(pi), action std,
-learning rate, throughput) that the relay hand-over reduces into ``progress.csv``."""
+learning rate, throughput).
+
+The learner reads and writes only its own checkpoints (``model_<it>.pt``); other saved formats are loaded from
+the floors above it (``newton_skate/checkpoints/runner.py``)."""
 
 from __future__ import annotations
 
@@ -192,13 +194,9 @@ class SkateRunner(OnPolicyRunner):
         return infos
 
     def load_checked(self, path: str | Path, load_cfg: dict | None = None) -> dict:
-        """Load a checkpoint file or a relay folder/state file (``policies/<gait>``, ``state.pt``) after checking
-        that it exists and matches this run's gait and observation layout."""
+        """Load a checkpoint file after checking that it exists and matches this run's gait and observation
+        layout."""
         path = Path(path)
-        from newton_skate.relay.state import is_relay_state, load_relay_state
-
-        if is_relay_state(path):
-            return load_relay_state(self, path, load_cfg=load_cfg)
         if not path.is_file():
             raise FileNotFoundError(f"checkpoint {path} does not exist")
         check_checkpoint(path, self.contract)

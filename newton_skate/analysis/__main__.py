@@ -7,7 +7,8 @@ from pathlib import Path
 import tyro
 
 from newton_skate.analysis.wheel import ANALYSIS_WHEEL_MODELS, run_wheel_analysis
-from newton_skate.cli import VERBOSE_HELP, CliError, check_output_file, check_wheel_model, run_main
+from newton_skate.cli import VERBOSE_HELP, CliError, check_output_file, run_main
+from newton_skate.robot.asset_check import check_wheel_model
 
 
 def wheel(

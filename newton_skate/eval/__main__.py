@@ -15,8 +15,9 @@ def mjcf(out: Path = Path("t1_skate.xml"), wheel_model: str = "slices:9") -> Non
         out: Output .xml path.
         wheel_model: slices:N, sphere, barrel or mesh.
     """
-    from newton_skate.cli import check_output_file, check_wheel_model
+    from newton_skate.cli import check_output_file
     from newton_skate.eval.mjcf import write_mjcf
+    from newton_skate.robot.asset_check import check_wheel_model
 
     out = check_output_file(out, flag="--out", suffixes=(".xml",))
     print(f"wrote {write_mjcf(out, check_wheel_model(wheel_model))}")

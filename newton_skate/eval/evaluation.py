@@ -118,7 +118,7 @@ def resolve_protocols(args: EvalArgs) -> tuple[str, ...]:
 def resolve_checkpoint(args: EvalArgs) -> Path | None:
     """The policy to load (checkpoint file, run folder → its latest checkpoint, relay folder), or None for the
     untrained policy; raise ``CliError`` naming a missing, corrupt or other-gait file."""
-    from newton_skate.cli import resolve_policy_source
+    from newton_skate.checkpoints.files import resolve_policy_source
 
     if args.checkpoint is None or args.checkpoint == "untrained":
         return None
@@ -136,7 +136,8 @@ def default_run_name(checkpoint: Path | None) -> str:
 
 def plan_evaluation(args: EvalArgs) -> EvalPlan:
     """Validate every argument, file and device of ``args`` (nothing is built or written) and resolve defaults."""
-    from newton_skate.cli import CliError, check_positive, check_wheel_model, resolve_device
+    from newton_skate.cli import CliError, check_positive, resolve_device
+    from newton_skate.robot.asset_check import check_wheel_model
 
     check_positive("--time-scale", args.time_scale, integer=False)
     check_positive("--trials", args.trials)

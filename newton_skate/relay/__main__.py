@@ -74,7 +74,7 @@ def _run(args) -> int:
                  device=args.device, trials=args.trials, time_scale=args.time_scale,
                  with_optimizer=args.with_optimizer, force=args.force, evaluate=not args.no_eval)
     elif args.command == "show":
-        from newton_skate.relay.state import read_state
+        from newton_skate.checkpoints.relay_state import read_state
 
         state = read_state(args.path)
         summary = {k: state[k] for k in ("gait", "wheel_model", "iteration", "sim_step_counter", "learning_rate")}
@@ -89,7 +89,7 @@ def _run(args) -> int:
         if gait is None:
             if args.path is None:
                 raise ValueError("pass --gait for the untrained policy")
-            from newton_skate.relay.state import is_relay_state, read_state
+            from newton_skate.checkpoints.relay_state import is_relay_state, read_state
 
             if not is_relay_state(args.path):
                 raise ValueError("pass --gait with a checkpoint file")
@@ -123,8 +123,8 @@ def check_compatible(path: Path, gait: str) -> int:
     with a one-line reason (no env is built: the layout signature needs only the config)."""
     import types
 
+    from newton_skate.checkpoints.relay_state import read_state
     from newton_skate.env.contract import layout_signature
-    from newton_skate.relay.state import read_state
     from newton_skate.tasks import GAITS
 
     state = read_state(path)

@@ -5,8 +5,8 @@
 1. picks the chunk's last checkpoint (``model_<it>.pt``), checks that the chunk continued the relay already in
    ``out_dir`` (same relay id; a fresh run may only start a new relay in an empty folder, or with ``force``);
 2. runs the hand-over evaluation (``relay/evaluation.py``) on it;
-3. writes ``state.pt`` (``relay/state.py``), ``policy.onnx`` + ``policy_contract.json`` (``amp/export.py``, checked
-   against torch with onnxruntime);
+3. writes ``state.pt`` (``checkpoints/relay_state.py``), ``policy.onnx`` + ``policy_contract.json``
+   (``amp/export.py``, checked against torch with onnxruntime);
 4. appends one row to ``progress.csv`` (``PROGRESS_COLUMNS``; training numbers are means over the chunk's last
    ``STATS_ITERATIONS`` iterations from ``iterations.jsonl``) and returns it.
 
@@ -28,7 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from newton_skate.relay.state import STATE_FILENAME, RelayStateError, read_state, state_from_checkpoint, write_state
+from newton_skate.checkpoints.relay_state import (
+    STATE_FILENAME,
+    RelayStateError,
+    read_state,
+    state_from_checkpoint,
+    write_state,
+)
 
 PROGRESS_FILENAME = "progress.csv"
 CHUNK_FILENAME = "relay_chunk.json"
@@ -261,7 +267,7 @@ def format_row(row: dict) -> str:
 
 
 def process_wall_s() -> float:
-    """Seconds since this process started (Linux ``/proc``; elsewhere since ``newton_skate.amp.training`` was
+    """Seconds since this process started (Linux ``/proc``; elsewhere since ``newton_skate.cli`` was
     imported): interpreter start-up, imports and Warp's compile are part of a chunk's GPU time."""
     try:
         ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
@@ -271,7 +277,7 @@ def process_wall_s() -> float:
 
         return time.time() - (boot + ticks / os.sysconf("SC_CLK_TCK"))
     except (OSError, ValueError, IndexError, StopIteration):
-        from newton_skate.amp.training import PROCESS_START
+        from newton_skate.cli import PROCESS_START
 
         return time.time() - PROCESS_START
 

@@ -14,11 +14,13 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import newton
 import numpy as np
 
-from newton_skate.sim.model import RobotLayout
+if TYPE_CHECKING:  # the simulator records through this module: its layout is only a type here
+    from newton_skate.sim.model import RobotLayout
 
 # Colours per shape role (RGB 0-255).
 _BODY_COLOR = (170, 175, 185)

@@ -11,10 +11,10 @@ from newton_skate.cli import (
     CliError,
     check_output_file,
     check_positive,
-    check_wheel_model,
     resolve_device,
     run_main,
 )
+from newton_skate.robot.asset_check import check_wheel_model
 
 
 def demo(

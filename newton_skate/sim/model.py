@@ -26,8 +26,8 @@ from pxr import Usd
 
 from newton_skate import USD_DIR
 from newton_skate.robot import t1
+from newton_skate.robot.asset import BARREL_RADIUS_ATTR, ROOT_PATH, VARIANT_SET, WHEEL_SHAPE_PREFIX
 from newton_skate.robot.skate import WheelModel, WheelModelKind, wheel_joint_names, wheel_names
-from newton_skate.usd.author import BARREL_RADIUS_ATTR, ROOT_PATH, VARIANT_SET, WHEEL_SHAPE_PREFIX
 
 DEFAULT_USD_PATH = USD_DIR / "t1_skate.usda"
 GROUND_FRICTION = 0.1

@@ -30,6 +30,7 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdPhysics, UsdShade
 
 from newton_skate.robot import t1
+from newton_skate.robot.asset import BARREL_RADIUS_ATTR, ROOT_PATH, VARIANT_SET, WHEEL_SHAPE_PREFIX
 from newton_skate.robot.skate import (
     DEFAULT_WHEEL_MODEL,
     STANDARD_WHEEL_MODELS,
@@ -43,14 +44,10 @@ from newton_skate.robot.skate import (
 )
 
 DEG_PER_RAD = 180.0 / math.pi
-ROOT_PATH = "/T1Skate"
 JOINTS_PATH = f"{ROOT_PATH}/Joints"
 MATERIALS_PATH = f"{ROOT_PATH}/Materials"
 WHEEL_MATERIAL = f"{MATERIALS_PATH}/WheelUrethane"
 BODY_MATERIAL = f"{MATERIALS_PATH}/RobotShell"
-VARIANT_SET = "wheelModel"
-BARREL_RADIUS_ATTR = "newtonSkate:barrelRadius"
-WHEEL_SHAPE_PREFIX = "wheel_collision"
 BODY_FRICTION = 0.6
 """Friction of robot links against the ground (only touch on a fall)."""
 SIDES = (("Left", "left_foot_link"), ("Right", "right_foot_link"))

@@ -14,8 +14,8 @@ from pathlib import Path
 
 from pxr import Usd, UsdPhysics, UsdShade
 
+from newton_skate.robot.asset import BARREL_RADIUS_ATTR, ROOT_PATH, VARIANT_SET
 from newton_skate.robot.skate import WheelModel
-from newton_skate.usd.author import BARREL_RADIUS_ATTR, ROOT_PATH, VARIANT_SET
 
 RAD_PER_DEG = math.pi / 180.0
 

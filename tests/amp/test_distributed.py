@@ -24,7 +24,7 @@ def _rank_main(rank: int, world_size: int, port: int, out: str) -> None:
     import warp as wp
 
     wp.config.quiet = True
-    from newton_skate.amp.training import TrainArgs, build_run
+    from newton_skate.training.train import TrainArgs, build_run
 
     args = TrainArgs(
         gait="pump",

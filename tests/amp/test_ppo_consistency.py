@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from newton_skate.amp.training import TrainArgs, build_run
+from newton_skate.training.train import TrainArgs, build_run
 
 
 @pytest.mark.slow

@@ -12,8 +12,8 @@ import pytest
 import torch
 
 from newton_skate.amp.runner import CheckpointMismatchError
-from newton_skate.amp.training import TrainArgs, build_run, run_train
 from newton_skate.tasks.pump_glide import pump_glide_cfg
+from newton_skate.training.train import TrainArgs, build_run, run_train
 
 
 def tiny_args(tmp_path: Path, gait: str, **overrides) -> TrainArgs:
@@ -64,7 +64,7 @@ def test_two_iterations_checkpoint_resume_and_export(tmp_path, gait):
     reference = torch.load(log_dir / "model_1.pt", weights_only=False)
     assert "discriminator_state_dict" in reference and "discriminator_optimizer_state_dict" in reference
     _, fresh, *_ = build_run(tiny_args(tmp_path, gait, run_name="again", resume=log_dir / "model_1.pt"))
-    from newton_skate.amp.training import resume_summary
+    from newton_skate.training.train import resume_summary
 
     line = resume_summary(fresh.loaded_state)  # train.py prints it: what the run continues from
     assert line.startswith(f"resumed from {log_dir / 'model_1.pt'}: 2 iterations done, 32 env steps"), line  # 2x4x4
@@ -132,8 +132,8 @@ def test_training_takes_the_amp_constants_from_the_gait_config(tmp_path, monkeyp
 
 
 def test_disc_flags_override_the_learner_config_and_bad_values_name_the_flag(tmp_path):
-    from newton_skate.amp.training import DISCRIMINATOR_FLAGS, discriminator_overrides
     from newton_skate.cli import CliError
+    from newton_skate.training.train import DISCRIMINATOR_FLAGS, discriminator_overrides
 
     assert discriminator_overrides(tiny_args(tmp_path, "pump")) == {}
     values = {"disc_updates": 3, "disc_batch_size": 512, "disc_lr": 5e-5, "disc_logit_reg": 0.05,

@@ -9,8 +9,8 @@ import pytest
 import torch
 import warp as wp
 
+from benchmarks.common import COLUMNS, BenchmarkRow, failure_status
 from benchmarks.env_step import EnvStepArgs, run_env_step
-from benchmarks.measure import COLUMNS, BenchmarkRow, failure_status
 from benchmarks.report import PAPER_STEPS_PER_S, check_targets, format_verdict, read_csv
 from benchmarks.throughput import ThroughputArgs, run_throughput
 

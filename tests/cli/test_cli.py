@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from newton_skate.cli import CliError, error_line, remove_on_failure, resolve_checkpoint
+from newton_skate.checkpoints.files import resolve_checkpoint
+from newton_skate.cli import CliError, error_line, remove_on_failure
 from newton_skate.eval.evaluation import EvalArgs, plan_evaluation
 
 

@@ -73,7 +73,7 @@ def test_interrupted_training_saves_a_checkpoint_to_resume_from(tmp_path, monkey
 
 
 def test_a_run_that_fails_before_its_first_checkpoint_leaves_no_folder(tmp_path, monkeypatch):
-    from newton_skate.amp import training
+    from newton_skate.training import train as training
 
     def fail_after_making_the_folder(args):
         (Path(args.log_root) / args.gait / args.run_name).mkdir(parents=True)
@@ -90,7 +90,7 @@ def test_a_run_that_fails_before_its_first_checkpoint_leaves_no_folder(tmp_path,
 
 
 def test_overwrite_replaces_an_earlier_run_folder(tmp_path, monkeypatch):
-    from newton_skate.amp import training
+    from newton_skate.training import train as training
 
     earlier = tmp_path / "logs" / "pump" / "again"
     earlier.mkdir(parents=True)

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 import torch
-from newton_skate.kernels.curriculum import curriculum_scale
 
 from newton_skate.amp.runner import CheckpointMismatchError
-from newton_skate.amp.training import TrainArgs, build_run, run_train
+from newton_skate.checkpoints.relay_state import RelayStateError, read_state
+from newton_skate.kernels.curriculum import curriculum_scale
 from newton_skate.relay.handover import PROGRESS_COLUMNS, check_can_hand_over
-from newton_skate.relay.state import RelayStateError, read_state
+from newton_skate.training.train import TrainArgs, build_run, run_train
 
 STEPS = 4
 ENVS = 8
@@ -59,7 +59,7 @@ def test_resume_continues_iteration_curriculum_counter_and_lr(relay, probe):
     # a fresh runner resumed from the relay folder starts where chunk 1 stopped, not at 0
     env, runner = probe
     assert runner.current_learning_iteration == 1 and runner.iterations_done == 1
-    from newton_skate.amp.training import resume_summary
+    from newton_skate.training.train import resume_summary
 
     line = resume_summary(runner.loaded_state)  # train.py prints it
     assert f": 1 iterations done, {ENVS * STEPS:,} env steps, relay hand-over 1 (run c1" in line, line

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from newton_skate.checkpoints.relay_state import RelayStateError, read_state
 from newton_skate.relay import warp_cache
 from newton_skate.relay.__main__ import main as relay_main
 from newton_skate.relay.handover import append_progress, training_columns
-from newton_skate.relay.state import RelayStateError, read_state
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -126,8 +126,8 @@ def test_apply_unpacks_gpu_results(tmp_path, capsys):
 def test_check_tells_whether_this_code_can_resume_a_state(tmp_path, capsys):
     import types
 
+    from newton_skate.checkpoints.relay_state import build_state, write_state
     from newton_skate.env.contract import layout_signature
-    from newton_skate.relay.state import build_state, write_state
     from newton_skate.tasks import GAITS
 
     def state(signature: str) -> dict:

@@ -1,4 +1,4 @@
-"""Per-step reward of a gait under a fixed action law: ``python -m newton_skate.tasks.reward_probe --gait push``.
+"""Per-step reward of a gait under a fixed action law: ``python -m newton_skate.analysis.reward_probe --gait push``.
 
 What a fresh training run pays per step before the policy has learned anything: worlds stepped with zero actions
 (the PD crouch) or with Gaussian actions of the actor's initial noise std, reset as in training (80 % from the
@@ -100,7 +100,8 @@ def main(argv: list[str] | None = None) -> None:
     """Print the probe for zero actions and for the initial exploration noise."""
     from newton_skate.amp.runner_cfg import RUNNER_CFGS
 
-    parser = argparse.ArgumentParser(prog="python -m newton_skate.tasks.reward_probe", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m newton_skate.analysis.reward_probe",
+                                     description=__doc__.split("\n")[0])
     parser.add_argument("--gait", choices=("pump", "push"), required=True)
     parser.add_argument("--num-envs", type=int, default=32)
     parser.add_argument("--steps", type=int, default=100)

@@ -1,4 +1,9 @@
-"""``train.py``: build the env, the AMP-PPO runner and the reference data for one gait, then learn.
+"""``train.py``: check the arguments, build the env, the AMP-PPO runner and the reference data for one gait,
+resume, learn, export and hand over.
+
+This is where training lives: the one module that composes the env (``env/``), the learner (``amp/``), the
+reference data (``motion/``), the saved formats (``checkpoints/``) and the relay's hand-over (``relay/``); its
+command line is ``train_args.py`` beside it.
 
 Output layout: ``logs/<gait>/<run>/`` with rsl-rl's checkpoints (``model_<it>.pt``) and TensorBoard events,
 ``config.json`` (the resolved env + learner + CLI config, written before the runner mutates its dict) and, at
@@ -15,19 +20,16 @@ import datetime
 import json
 import math
 import os
-import time
 from pathlib import Path
 
 import torch
 import warp as wp
 
 from newton_skate import REPO_ROOT
-from newton_skate.amp.train_args import CPU_DEFAULT_ENVS, CPU_DEFAULT_ITERATIONS, GPU_DEFAULT_ENVS, TrainArgs
+from newton_skate.cli import CliError, MissingInputError, check_positive, first_line
+from newton_skate.cli import resolve_device as resolve_device_flag
 from newton_skate.robot.skate import WheelModel
-
-PROCESS_START = time.time()
-"""Roughly when this process started (this module is imported first by train.py): the chunk's wall clock."""
-
+from newton_skate.training.train_args import CPU_DEFAULT_ENVS, CPU_DEFAULT_ITERATIONS, GPU_DEFAULT_ENVS, TrainArgs
 
 DISCRIMINATOR_FLAGS = {
     "disc_updates": "num_updates_per_iteration",
@@ -42,8 +44,6 @@ DISCRIMINATOR_FLAGS = {
 
 def discriminator_overrides(args: TrainArgs) -> dict:
     """Return the ``AMPCfg`` fields set by the ``--disc-*`` flags; raise ``CliError`` naming a bad flag."""
-    from newton_skate.cli import CliError
-
     overrides = {}
     for arg_name, cfg_name in DISCRIMINATOR_FLAGS.items():
         value = getattr(args, arg_name)
@@ -79,10 +79,56 @@ def resolve_device(args: TrainArgs) -> tuple[str, int, int]:
     return device, local_rank, world_size
 
 
+def check_train_args(args) -> None:
+    """Validate ``TrainArgs`` before anything is built; resolve ``--resume`` (a run folder → its latest
+    checkpoint) in place."""
+    from newton_skate.checkpoints.files import resolve_policy_source
+    from newton_skate.robot.asset_check import check_wheel_model
+
+    for flag, value in (("--num-envs", args.num_envs), ("--max-iterations", args.max_iterations),
+                        ("--num-steps-per-env", args.num_steps_per_env), ("--save-interval", args.save_interval),
+                        ("--handover-trials", getattr(args, "handover_trials", None))):
+        check_positive(flag, value)
+    for flag, value in (("--max-minutes", args.max_minutes),
+                        ("--handover-time-scale", getattr(args, "handover_time_scale", None))):
+        check_positive(flag, value, integer=False)
+    if args.device is not None:
+        args.device = resolve_device_flag(args.device)
+    resolve_device(args)  # torchrun / --distributed consistency
+    args.wheel_model = check_wheel_model(args.wheel_model)
+    if args.motion_file is not None:
+        check_motion_dataset(args.motion_file, gait=args.gait)
+    if args.resume is not None:
+        args.resume = resolve_policy_source(args.resume, gait=args.gait, flag="--resume")
+    if args.log_root.exists() and not args.log_root.is_dir():
+        raise CliError(f"--log-root {args.log_root} is a file, not a folder")
+
+
+def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--motion-file") -> None:
+    """Open an AMP dataset (``data/motions/<gait>_glide.npz``) and check it is one, of ``gait``."""
+    import zipfile
+
+    from newton_skate.motion.dataset import MotionDataset
+
+    if Path(path).suffix.lower() != ".npz":
+        raise CliError(f"{flag} {path}: expected an .npz AMP dataset (data/motions/<gait>_glide.npz); a GMR clip "
+                       "becomes one with `python -m newton_skate.motion build --gait <gait> --source <clip>`")
+    try:
+        dataset = MotionDataset(path, device="cpu")
+    except FileNotFoundError as error:
+        raise MissingInputError(f"{flag}: {error}") from None
+    except (ValueError, KeyError, OSError, zipfile.BadZipFile, EOFError) as error:
+        raise CliError(f"{flag} {path}: not a newton-skate motion dataset ({type(error).__name__}: "
+                       f"{first_line(error)}); build one with `python -m newton_skate.motion build`",
+                       exit_code=1) from None
+    if gait is not None and dataset.gait != gait:
+        raise CliError(f"{flag} {path}: dataset of the {dataset.gait} gait, this run is --gait {gait}")
+
+
 def build_run(args: TrainArgs):
     """Create (env, runner, dataset, log_dir) for ``args``; every input is validated with a clear message."""
-    from newton_skate.amp.runner import SkateRunner
     from newton_skate.amp.runner_cfg import RUNNER_CFGS, build_train_cfg
+    from newton_skate.checkpoints.runner import ResumableRunner
     from newton_skate.env.contract import policy_contract
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset
@@ -145,7 +191,8 @@ def build_run(args: TrainArgs):
             "world_size": world_size,
         }
         (log_dir / "config.json").write_text(json.dumps(resolved, indent=2, default=str))
-    runner = SkateRunner(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device, contract=contract)
+    runner = ResumableRunner(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device,
+                             contract=contract)
     runner.alg.set_motion_reference(dataset)
     if args.resume is not None:
         runner.load_checked(args.resume)
