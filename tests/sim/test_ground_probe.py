@@ -8,7 +8,8 @@ import pytest
 import warp as wp
 from scipy.spatial.transform import Rotation
 
-from newton_skate.sim.simulator import SimConfig, SkateSimulator, shape_lowest_z
+from newton_skate.sim.sim_kernels import shape_lowest_z
+from newton_skate.sim.simulator import SimConfig, SkateSimulator
 
 
 @wp.kernel
