@@ -1,4 +1,4 @@
-"""Can a fresh policy live? Three CPU probes of a gait's start states: ``python -m newton_skate.env.start_probes``.
+"""Can a fresh policy live? Three CPU probes of a gait's start states: ``python -m newton_skate.analysis.start_probes``.
 
 Reference starts draw from the dataset's ``start_windows`` when it has them: the windows from which open-loop
 tracking held the probe's 3 s in a physics pass (``--mark-start-windows``, ``mark_start_windows``), the way motion
@@ -200,7 +200,7 @@ def main(argv: list[str] | None = None) -> None:
     """Print the three probes of one or both gaits, one line each."""
     from newton_skate.amp.runner_cfg import RUNNER_CFGS
 
-    parser = argparse.ArgumentParser(prog="python -m newton_skate.env.start_probes",
+    parser = argparse.ArgumentParser(prog="python -m newton_skate.analysis.start_probes",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--gait", choices=("pump", "push"), nargs="+", default=["pump", "push"])
     parser.add_argument("--num-envs", type=int, default=32)
