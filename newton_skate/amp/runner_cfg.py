@@ -179,7 +179,7 @@ class AMPRunnerCfg:
     activation: str = "elu"
     init_noise_std: float = 0.15
     """Initial std of the Gaussian action distribution, in units of the gait's action ranges. Chosen by the first
-    episode's length under that noise alone (``python -m newton_skate.env.start_probes --probe noise``, 32 CPU
+    episode's length under that noise alone (``python -m newton_skate.analysis.start_probes --probe noise``, 32 CPU
     worlds, 2026-12-16): Pump 0.5 → 0.79 s, 0.25 → 1.31 s, 0.15 → 2.51 s, 0.1 → no fall in 3 s; Push (centred,
     trackable starts) 0.5 → 0.69 s, 0.15 → 1.18 s, 0.1 → 2.22 s, 0.07 → 2.76 s. Pump 0.15 and Push 0.1 are both
     ~0.05 rad on the legs (their ranges differ), like the ≈0.05 of public AMP codes (docs/decisions.md)."""

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from newton_skate.env.start_probes import (
+from newton_skate.analysis.start_probes import (
     make_probe_env,
     probe_open_loop,
     probe_zero_action,
