@@ -104,7 +104,7 @@ def write_figure(results: dict[str, list[dict]], path: Path) -> None:
     for col, (gait, rows) in enumerate(results.items()):
         steps = np.array([r["env_steps"] for r in rows]) / 1e3
 
-        def series(key):
+        def series(key, rows=rows):
             return np.array([np.nan if r[key] is None else r[key] for r in rows], dtype=float)
 
         axes[0, col].plot(steps, series("episode_length_s"))
@@ -125,17 +125,15 @@ def write_figure(results: dict[str, list[dict]], path: Path) -> None:
 
 
 def main(args: Args) -> None:
-    from newton_skate.tasks import GAITS
+    from newton_skate.kernels.math import DT_CONTROL
+    from newton_skate.relay.handover import read_iterations
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     log_root = args.out_dir / "runs"
     results = {}
     for gait in args.gaits:
         run_dir = train(gait, args, log_root)
-        lines = [json.loads(x) for x in (run_dir / "iterations.jsonl").read_text().splitlines() if x.strip()]
-        cfg = GAITS[gait]()
-        control_dt = 1.0 / 50.0 if not hasattr(cfg, "control_dt") else cfg.control_dt
-        rows = rows_from_iterations(lines, control_dt)
+        rows = rows_from_iterations(read_iterations(run_dir), DT_CONTROL)
         with open(args.out_dir / f"{gait}.csv", "w", newline="") as file:
             writer = csv.DictWriter(file, fieldnames=list(COLUMNS))
             writer.writeheader()

@@ -10,7 +10,8 @@ MuJoCo state following the contract:
 - ``command``: (v_x, v_y, omega_z) as given; ``joint_pos`` minus the contract's ``joint_pos_reference`` (the crouch),
   ``joint_vel`` and ``last_action`` in the contract's controlled-joint order, resolved by joint name.
 - history: ``history_length`` frames, oldest first, refilled with the current frame at reset.
-Actions: target = offset + scale * clip(action, -clip, clip), offset = the action centre (non-finite → 0, as the env), head joints held at
+Actions: target = offset + scale * clip(action, -clip, clip), offset = the action centre (non-finite → 0, as
+the env), head joints held at
 ``head_targets``; the MJCF's ``<position>`` gains are checked against the contract's ``pd_gains`` at load.
 
 Terminations mirror kernels/terminations.py (non-finite, base too low, tilt, fall-body ground contact) with the

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import mujoco
-import pytest
 import numpy as np
+import pytest
 import torch
 import warp as wp
 
@@ -100,8 +100,8 @@ def test_mujoco_trials_end_only_on_fall_body_contacts():
 def test_contract_targets_equal_the_env_targets(gait):
     """The deployment rule (contract offset = action centre) gives the env's PD targets for the same raw action;
     Push is centred on its reference pose, so a runner that used the crouch as the offset fails here."""
-    from newton_skate.eval.mujoco_runner import contract_targets
     from newton_skate.env.skate_env import CONTROLLED_INDEX
+    from newton_skate.eval.mujoco_runner import contract_targets
 
     env = SkateEnv(GAITS[gait](evaluation=True), num_envs=3, device="cpu", seed=1)
     contract = policy_contract(env)
