@@ -98,6 +98,8 @@ def flag_nonfinite_actions_kernel(
 def clear_reset_worlds_kernel(
     done: wp.array[wp.int32],
     controlled_vel: wp.array2d[float],
+    start_time: wp.array[float],
+    dt: float,
     # outputs
     actions: wp.array2d[float],
     prev_actions: wp.array2d[float],
@@ -111,6 +113,6 @@ def clear_reset_worlds_kernel(
     actions[world, j] = 0.0  # the policy's "previous action" slot starts at zero in a new episode
     prev_actions[world, j] = 0.0
     prev_controlled_vel[world, j] = controlled_vel[world, j]  # no acceleration spike across the reset
-    if j == 0:
-        episode_time[world] = 0.0
-        episode_steps[world] = 0
+    if j == 0:  # the episode clock starts where the reset put it (kernels/resets.py: start_time)
+        episode_time[world] = start_time[world]
+        episode_steps[world] = int(wp.round(start_time[world] / dt))

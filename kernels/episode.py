@@ -108,9 +108,12 @@ def launch_episode_log(
     num_reasons: int,
     scratch: wp.array,
     log_values: wp.array,
+    num_curricula: int | None = None,
     device=None,
 ) -> None:
-    """Update ``log_values`` for this step (module docstring); ``scratch`` is ``[num_terms + num_reasons + 1]``."""
+    """Update ``log_values[:num_terms + num_reasons + num_curricula]`` for this step (module docstring; entries
+    after those belong to other writers, e.g. ``kernels/motion_log.py``); ``scratch`` is ``[num_terms +
+    num_reasons + 1]``; ``num_curricula`` defaults to the rest of ``log_values``."""
     num_terms = episode_sums.shape[1]
     scratch.zero_()
     wp.launch(
@@ -120,9 +123,11 @@ def launch_episode_log(
         outputs=[scratch],
         device=device,
     )
+    if num_curricula is None:
+        num_curricula = log_values.shape[0] - num_terms - num_reasons
     wp.launch(
         finish_episode_log_kernel,
-        dim=log_values.shape[0],
+        dim=num_terms + num_reasons + num_curricula,
         inputs=[scratch, num_terms + num_reasons, curriculum_scales, curriculum_terms],
         outputs=[log_values],
         device=device,

@@ -4,16 +4,17 @@ For each world in ``done`` (``wp.randf`` on ``world_rng(seed, counter, world)``,
 graph replays fresh draws):
 
 - with probability ``reference_fraction`` (and a dataset present): reference-state initialisation from an AMP
-  window of the gait's motion dataset **whose forward speed agrees with the world's command** for the new
-  episode (``command [W]``, drawn before this kernel runs): uniformly among the windows whose newest frame's
-  heading-frame forward speed lies within ``speed_tolerance`` of v_x^cmd; when no window does, among those
-  within ``speed_tolerance`` of the nearest available speed (a command below the slowest frames starts from the
-  slowest frames, one above the fastest from the fastest). A zero command (every Pump episode, which starts with
-  its 2 s standing hold; Push with v_x^cmd near 0) therefore starts from standing frames. The world starts at
-  that window's newest frame: root height, orientation and world velocities, 23 joint positions/velocities, at
-  x = y = 0; every wheel spins at the reference's forward speed over the wheel radius (the first contact must
-  not skid). ``reference_window[world]`` keeps the window index so the env can prefill the AMP history with it
-  (``copy_reference_windows_kernel``).
+  window of the gait's motion dataset. With ``speed_tolerance = inf`` (the paper's "random frames") the window is
+  uniform over the start candidates; with a finite tolerance it is uniform among the windows whose newest frame's
+  heading-frame forward speed lies within ``speed_tolerance`` of the target speed (the first period's sample when
+  ``start_in_motion``, else the command at t = 0), else among those within ``speed_tolerance`` of the nearest
+  speed there is. The world starts at that window's newest frame: root height, orientation and world velocities,
+  23 joint positions/velocities, at x = y = 0; every wheel spins at the reference's forward speed over the wheel
+  radius (the first contact must not skid). ``reference_window[world]`` keeps the window index so the env can
+  prefill the AMP history with it (``copy_reference_windows_kernel``). With ``command_from_start`` the first
+  period's sample v_x becomes the start's forward speed clamped to the command range (the start keeps its
+  speed); with ``start_in_motion`` and the Pump profile the episode clock starts at ``start_hold``
+  (``start_time [W]``), the beginning of the move phase.
 - otherwise the default skating crouch: height ``default_height``, yaw U(±yaw_range/2), every joint
   U(±joint_noise/2) around the default pose, at rest (``reference_window = -1``).
 
@@ -26,9 +27,11 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 from newton_skate.kernels.amp import AMP_FRAME_SIZE, AMP_WINDOW_LENGTH
+from newton_skate.kernels.commands import CommandMode, CommandParams
 from newton_skate.kernels.math import NUM_WHEELS, world_rng, yaw_from_quat
 
 NUM_BODY_JOINTS = 23
+PUMP_PROFILE_MODE = wp.constant(int(CommandMode.PUMP_PROFILE))
 
 
 @wp.struct
@@ -68,7 +71,11 @@ class ResetParams:
     wheel_radius: float
     """[m]."""
     speed_tolerance: float
-    """[m/s] reference frames within this of the commanded forward speed are candidates."""
+    """[m/s] reference frames within this of the target forward speed are candidates (inf: all)."""
+    command_from_start: int
+    """1: a reference start's first-period v_x command is its own forward speed (clamped to the range)."""
+    start_in_motion: int
+    """1: a reference start of the Pump profile begins at the move phase; the speed match targets the sample."""
 
 
 def make_reset_params(
@@ -78,9 +85,12 @@ def make_reset_params(
     joint_noise: float,
     reference_fraction: float,
     wheel_radius: float,
-    speed_tolerance: float = 0.05,
+    speed_tolerance: float = float("inf"),
+    command_from_start: bool = False,
+    start_in_motion: bool = False,
 ) -> ResetParams:
-    """Fill ``ResetParams``; the fraction must lie in [0, 1], the widths be >= 0 and the tolerance > 0."""
+    """Fill ``ResetParams``; the fraction must lie in [0, 1], the widths be >= 0 and the tolerance > 0 (inf: random
+    frames)."""
     if not 0.0 <= reference_fraction <= 1.0:
         raise ValueError(f"reference_fraction must lie in [0, 1], got {reference_fraction}")
     if yaw_range < 0.0 or joint_noise < 0.0:
@@ -94,12 +104,15 @@ def make_reset_params(
     params.reference_fraction = float(reference_fraction)
     params.wheel_radius = float(wheel_radius)
     params.speed_tolerance = float(speed_tolerance)
+    params.command_from_start = int(bool(command_from_start))
+    params.start_in_motion = int(bool(start_in_motion))
     return params
 
 
-def make_reference_motion(dataset, device) -> ReferenceMotion:
+def make_reference_motion(dataset, device, *, trackable_only: bool = False) -> ReferenceMotion:
     """Warp arrays over a ``MotionDataset``'s tensors (zero-copy on the same device), or an empty stand-in for
-    ``None`` (one zero frame, ``num_windows = 0``)."""
+    ``None`` (one zero frame, ``num_windows = 0``). ``trackable_only``: start only from the dataset's
+    ``start_windows`` (refused when it marks none)."""
     motion = ReferenceMotion()
     if dataset is None:
         motion.root_pos = wp.zeros(1, dtype=wp.vec3, device=device)
@@ -127,8 +140,12 @@ def make_reference_motion(dataset, device) -> ReferenceMotion:
     if not np.all(np.isfinite(speed)):
         raise ValueError(f"motion dataset {dataset.source!r}: non-finite forward speed in {np.sum(~np.isfinite(speed))}"
                          " windows")
-    # starts only from the windows the dataset marks as trackable (MotionDataset.start_windows), if it marks any
-    starts = getattr(dataset, "start_windows", None)
+    # every window, or only those the dataset marks as trackable (MotionDataset.start_windows)
+    starts = getattr(dataset, "start_windows", None) if trackable_only else None
+    if trackable_only and starts is None:
+        raise ValueError(f"motion dataset {dataset.source!r} marks no start_windows, but reset.start_windows is "
+                         "'trackable' (mark them with `python -m newton_skate.analysis.start_probes "
+                         "--mark-start-windows`)")
     candidates = np.arange(len(speed)) if starts is None else starts.detach().cpu().numpy().astype(np.int64)
     if len(candidates) == 0 or candidates.min() < 0 or candidates.max() >= len(speed):
         raise ValueError(f"motion dataset {dataset.source!r}: start_windows must be non-empty indices into its "
@@ -176,6 +193,7 @@ def sample_reset_states_kernel(
     done: wp.array[wp.int32],
     command: wp.array[wp.vec3],
     params: ResetParams,
+    command_params: CommandParams,
     motion: ReferenceMotion,
     default_joint_pos: wp.array[float],
     seed: int,
@@ -193,6 +211,9 @@ def sample_reset_states_kernel(
     joint_vel: wp.array2d[float],
     wheel_vel: wp.array2d[float],
     reference_window: wp.array[wp.int32],
+    start_time: wp.array[float],
+    # in/out: the first period's command sample
+    sample: wp.array[wp.vec3],
 ):
     world = wp.tid()
     resetting = done[world] != 0
@@ -203,10 +224,14 @@ def sample_reset_states_kernel(
         return
     if mark_randomization != 0:
         randomization_pending[world] = 1
+    start_time[world] = 0.0
     rng = world_rng(seed, counter[0], world)
     use_reference = wp.randf(rng) < params.reference_fraction
     if motion.num_windows > 0 and use_reference:
-        window = draw_window_near_speed(motion, command[world][0], params.speed_tolerance, rng)
+        target = command[world][0]
+        if params.start_in_motion != 0:
+            target = sample[world][0]
+        window = draw_window_near_speed(motion, target, params.speed_tolerance, rng)
         frame = motion.window_end[window]
         q = motion.root_quat[frame]
         v = motion.root_lin_vel[frame]
@@ -218,10 +243,16 @@ def sample_reset_states_kernel(
             joint_pos[world, j] = motion.joint_pos[frame, j]
             joint_vel[world, j] = motion.joint_vel[frame, j]
         yaw = yaw_from_quat(q)
-        rolling = (v[0] * wp.cos(yaw) + v[1] * wp.sin(yaw)) / params.wheel_radius
+        forward = v[0] * wp.cos(yaw) + v[1] * wp.sin(yaw)
         for k in range(NUM_WHEELS):
-            wheel_vel[world, k] = rolling
+            wheel_vel[world, k] = forward / params.wheel_radius
         reference_window[world] = window
+        if params.command_from_start != 0:
+            first = sample[world]
+            vx = wp.clamp(forward, command_params.lin_vel_x_min, command_params.lin_vel_x_max)
+            sample[world] = wp.vec3(vx, first[1], first[2])
+        if params.start_in_motion != 0 and command_params.mode == PUMP_PROFILE_MODE:
+            start_time[world] = command_params.start_hold
     else:
         yaw = (wp.randf(rng) - 0.5) * params.yaw_range
         root_pos[world] = wp.vec3(0.0, 0.0, params.default_height)

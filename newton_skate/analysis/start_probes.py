@@ -20,7 +20,9 @@ ends before ``seconds`` (the episodes are 12 s / 20 s long, so every early end i
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,19 +46,21 @@ class StartProbe:
 
 
 def make_probe_env(gait: str, *, num_envs: int, seed: int, reference_fraction: float, cfg=None,
-                   speed_tolerance: float = 0.05, all_windows: bool = False):
-    """A training-configured ``SkateEnv`` of ``gait`` on the CPU with its motion dataset (``all_windows``: starts
-    from every window, not only the dataset's ``start_windows``)."""
+                   all_windows: bool = False):
+    """A ``SkateEnv`` of ``gait`` on the CPU with its motion dataset, its resets as ``cfg.reset`` (default: the
+    gait's training config) except for ``reference_fraction`` (``all_windows``: uniform starts over every window at
+    any speed, whatever ``cfg.reset`` says)."""
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset
     from newton_skate.tasks import GAITS
 
-    cfg = cfg or GAITS[gait]()
-    motion = MotionDataset(REPO_ROOT / cfg.amp.motion_file, device="cpu", seed=seed)
+    cfg = copy.deepcopy(cfg) if cfg is not None else GAITS[gait]()
+    cfg.reset.reference_fraction = reference_fraction
     if all_windows:
-        motion.start_windows = None
-    return SkateEnv(cfg, num_envs=num_envs, device="cpu", seed=seed, motion=motion,
-                    reference_init_fraction=reference_fraction, reference_speed_tolerance=speed_tolerance)
+        cfg.reset.start_windows = "all"
+        cfg.reset.speed_tolerance = math.inf
+    motion = MotionDataset(REPO_ROOT / cfg.amp.motion_file, device="cpu", seed=seed)
+    return SkateEnv(cfg, num_envs=num_envs, device="cpu", seed=seed, motion=motion)
 
 
 def action_for_targets(env, joint_pos23: torch.Tensor) -> torch.Tensor:
@@ -139,8 +143,7 @@ def open_loop_survival(gait: str, *, num_envs: int = 512, seconds: float = 3.0, 
     cfg = cfg or GAITS[gait](evaluation=True)
     if motion_file is not None:
         cfg.amp.motion_file = motion_file
-    env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=1.0, cfg=cfg,
-                         speed_tolerance=1e3, all_windows=True)
+    env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=1.0, cfg=cfg, all_windows=True)
     windows = env._reference_window.numpy().astype(np.int64)
     up = _open_loop_seconds(env, seconds)
     env.close()

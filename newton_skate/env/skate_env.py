@@ -17,12 +17,13 @@ Nothing in ``step`` reads device memory on the host; logging values are device t
 Rewards are sanitized (non-finite → 0) and summed per episode on the device; the per-step log vector is built by
 ``kernels/episode.py``.
 
-Resets (``kernels/resets.py``, drawn on the device): a resetting world first draws its new episode's command
-(``commands.launch_draw_reset_commands``); then a fraction ``reference_init_fraction`` (0.8) of resetting worlds
-start from a frame of the gait's motion dataset whose forward speed agrees with that command (within
-``reference_speed_tolerance``, else the nearest speed the dataset has: a zero command — every Pump episode, Push
-with v_x^cmd = 0 — starts from standing frames; root pose, velocities, joints; their AMP history is prefilled
-with the reference window), the rest from the default crouch at rest with small noise. "Simulation step"
+Resets (``kernels/resets.py``, drawn on the device, configured by ``cfg.reset``): a resetting world first draws
+its new episode's command (``commands.launch_draw_reset_commands``); then a fraction ``reset.reference_fraction``
+(0.8, the paper's) of resetting worlds start from a uniformly random frame of the gait's motion dataset at its own
+speed (root pose, velocities, joints; their AMP history is prefilled with the reference window), whose speed then
+becomes the first command period's v_x; a Pump reference start begins at the move phase (``reset.start_in_motion``).
+The rest start from the default crouch at rest with small noise and the gait's own first command (Pump: the 2 s
+standing hold). ``reset.speed_tolerance`` < inf restores speed-matched starts (docs/decisions.md). "Simulation step"
 for the curricula = one call of ``step`` (all worlds share the counter).
 """
 
@@ -48,6 +49,7 @@ from newton_skate.kernels import (
     curriculum,
     episode,
     filters,
+    motion_log,
     observations,
     randomization,
     resets,
@@ -84,8 +86,6 @@ class SkateEnv(VecEnv):
         device: str | None = None,
         seed: int = 0,
         motion=None,
-        reference_init_fraction: float = 0.8,
-        reference_speed_tolerance: float = 0.05,
         sim_cfg: SimConfig | None = None,
     ):
         self.cfg = cfg
@@ -105,9 +105,10 @@ class SkateEnv(VecEnv):
         self.dt = self.sim.cfg.control_dt
         self.max_episode_length = int(math.ceil(cfg.episode_length / self.dt))
         self.motion = motion
-        self.reference_init_fraction = reference_init_fraction if motion is not None else 0.0
-        self.reference_speed_tolerance = reference_speed_tolerance
-        """[m/s] reference-state starts use frames within this of the commanded forward speed."""
+        self.reference_init_fraction = cfg.reset.reference_fraction if motion is not None else 0.0
+        """Share of resets from the motion dataset (``cfg.reset.reference_fraction``; 0 without a dataset)."""
+        self._start_time = wp.zeros(num_envs, dtype=float, device=self.sim.device)
+        """Per world: the episode time its reset starts the clock at (Pump reference starts: the move phase)."""
         self._solver_reset_mask = wp.zeros(num_envs + 1, dtype=wp.bool, device=self.sim.device)
         """Newton's reset mask has one extra slot (the global world) that stays false."""
         self._reference_window = wp.full(num_envs, -1, dtype=wp.int32, device=self.sim.device)
@@ -215,15 +216,19 @@ class SkateEnv(VecEnv):
         if scales is None:
             scales = np.zeros(observations.POLICY_FRAME_SIZE, dtype=np.float32)
         self.noise_scales = wp.array(np.asarray(scales, dtype=np.float32), dtype=float, device=dev)
+        r = cfg.reset
         self.reset_params = resets.make_reset_params(
             default_height=self.sim.default_root_height(),
-            yaw_range=0.2,
-            joint_noise=0.1,
+            yaw_range=r.yaw_range,
+            joint_noise=r.joint_noise,
             reference_fraction=self.reference_init_fraction,
             wheel_radius=skate.wheel_radius,
-            speed_tolerance=self.reference_speed_tolerance,
+            speed_tolerance=r.speed_tolerance,
+            command_from_start=r.command_from_start,
+            start_in_motion=r.start_in_motion,
         )
-        self.reference_motion = resets.make_reference_motion(self.motion, dev)
+        self.reference_motion = resets.make_reference_motion(self.motion, dev,
+                                                             trackable_only=r.start_windows == "trackable")
 
     def _build_randomization(self) -> None:
         model, lay, dev = self.sim.model, self.sim.layout, self.wp_device
@@ -259,6 +264,12 @@ class SkateEnv(VecEnv):
         num_episode_entries = len(self.term_keys) + len(TERMINATION_NAMES)
         self._log_scratch = wp.zeros(num_episode_entries + 1, dtype=float, device=dev)
         self._log_values = wp.zeros(len(self._log_names), dtype=float, device=dev)
+        self._motion_log_offset = self._log_names.index(motion_log.MOTION_LOG_KEYS[0])
+        self._motion_scratch = wp.zeros(motion_log.SCRATCH_SIZE, dtype=float, device=dev)
+        self._forward_distance = wp.zeros(self.num_envs, dtype=float, device=dev)
+        """Per world: forward distance [m] travelled since its reset (``Motion/episode_forward_distance``)."""
+        self._track_term = self.term_keys.index("track_lin_vel_x_exp")
+        self._track_weight = float(getattr(self.cfg.rewards, "track_lin_vel_x_exp"))
         self._log_values_t = wp.to_torch(self._log_values)
         self._curriculum_terms = wp.array(
             np.array([self.term_keys.index(e.key) for e in self.cfg.curricula] or [0], dtype=np.int32),
@@ -426,7 +437,15 @@ class SkateEnv(VecEnv):
             num_reasons=len(TERMINATION_NAMES),
             scratch=self._log_scratch,
             log_values=self._log_values,
+            num_curricula=len(self.cfg.curricula),
             device=dev,
+        )
+        s = self.sim.buffers
+        motion_log.launch_motion_log(
+            b.done, s.root_quat_w, s.root_lin_vel_w, b.command, b.terms_out, track_term=self._track_term,
+            track_weight=self._track_weight, move_threshold=self.cfg.reward_params.moving_command_threshold,
+            dt=self.dt, distance=self._forward_distance, scratch=self._motion_scratch, log_values=self._log_values,
+            offset=self._motion_log_offset, device=dev,
         )
         self._reset_done_worlds()
         self._compute_observations(b.done)
@@ -500,11 +519,12 @@ class SkateEnv(VecEnv):
         wp.launch(
             resets.sample_reset_states_kernel,
             dim=self.num_envs,
-            inputs=[b.done, b.command, self.reset_params, self.reference_motion, self._default_pos23, self.seed + 4,
-                    b.reset_counter, int(self.randomize)],
+            inputs=[b.done, b.command, self.reset_params, self.command_params, self.reference_motion,
+                    self._default_pos23, self.seed + 4, b.reset_counter, int(self.randomize)],
             outputs=[s.reset_mask, self._solver_reset_mask, self._randomization_pending, s.reset_root_pos,
                      s.reset_root_quat, s.reset_root_lin_vel, s.reset_root_ang_vel, s.reset_joint_pos,
-                     s.reset_joint_vel, s.reset_wheel_vel, self._reference_window],
+                     s.reset_joint_vel, s.reset_wheel_vel, self._reference_window, self._start_time,
+                     self.command_state.sample],
             device=dev,
         )
         launch_advance_counter(b.reset_counter, device=dev)
@@ -515,7 +535,7 @@ class SkateEnv(VecEnv):
         wp.launch(
             action_kernels.clear_reset_worlds_kernel,
             dim=(self.num_envs, self.num_actions),
-            inputs=[b.done, b.joint_vel],
+            inputs=[b.done, b.joint_vel, self._start_time, self.dt],
             outputs=[b.actions, b.prev_actions, b.prev_joint_vel, b.episode_time, b.episode_steps],
             device=dev,
         )
@@ -591,7 +611,7 @@ class SkateEnv(VecEnv):
         keys = [f"Episode_Reward/{k}" for k in self.term_keys]
         keys += [f"Episode_Termination/{name}" for name in TERMINATION_NAMES.values()]
         keys += [f"Curriculum/{e.key}" for e in self.cfg.curricula]
-        return keys
+        return keys + list(motion_log.MOTION_LOG_KEYS)
 
     # ------------------------------------------------------------------ evaluation helpers
 

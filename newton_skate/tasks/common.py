@@ -7,7 +7,9 @@ the command ranges; docs/rewards.md says which reward parameters (σ's, threshol
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Literal
 
 from newton_skate.kernels.commands import CommandMode
 from newton_skate.kernels.curriculum import CurriculumEntry
@@ -154,6 +156,53 @@ class DomainRandomizationCfg:
 
 
 @dataclass(kw_only=True)
+class ResetCfg:
+    """How a resetting world starts its episode (kernels/resets.py; docs/decisions.md, "The paper's starts").
+
+    The paper: "80% of environments are initialized from random frames of the corresponding reference motion".
+    The defaults do that: uniform random frames at their own speeds (Pump 0-0.7 m/s, Push 0-2 m/s), each asked to
+    keep its own speed in its first command period. Before 2026-12-18 the starts were speed-matched to the first
+    command (tolerance 0.05 m/s) and, for Push, limited to the dataset's open-loop-trackable windows: every Pump
+    start and 89 % of Push starts stood still (``speed_tolerance=0.05, command_from_start=false,
+    start_in_motion=false, start_windows=trackable`` brings that back for an A/B).
+    """
+
+    reference_fraction: float = 0.8
+    """Share of resets that start from a reference frame (paper: 80 %); the rest from the default crouch at rest."""
+    speed_tolerance: float = math.inf
+    """[m/s] inf: a uniform random frame (the paper). Finite: a frame whose forward speed lies within this of the
+    episode's first moving command (``start_in_motion``) or its command at t = 0, else the nearest speed there is."""
+    command_from_start: bool = True
+    """Reference starts: the first period's v_x command is the start frame's heading-frame forward speed, clamped to
+    ``commands.lin_vel_x`` (v_y, yaw rate stay drawn): a start is asked to keep the speed it has. Later periods draw
+    as usual. False: the command is drawn first, as for a default start."""
+    start_in_motion: bool = True
+    """Pump (profile commands): a reference start begins at the move phase (episode clock = ``start_hold``), so a
+    moving frame is not told to stand still by the 2 s zero-speed hold; default starts keep the standing hold (the
+    paper's zero-speed initialisation). No effect on Push, which has no hold."""
+    start_windows: Literal["all", "trackable"] = "all"
+    """all: every AMP window may seed an episode. trackable: only the dataset's ``start_windows`` (open-loop PD
+    tracking held 3 s; 1063 of 3738 Push windows, all <= 0.26 m/s). Zero actions from all windows fell within 2 s in
+    8 % of Push and 0 % of Pump starts (64 CPU worlds, 2026-12-18), so no filter is needed."""
+    yaw_range: float = 0.2
+    """[rad] width of the uniform initial-yaw interval of default starts."""
+    joint_noise: float = 0.1
+    """[rad] width of the uniform joint-position noise interval of default starts."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.reference_fraction <= 1.0:
+            raise ValueError(f"reset.reference_fraction must lie in [0, 1], got {self.reference_fraction}")
+        if not self.speed_tolerance > 0.0:
+            raise ValueError(f"reset.speed_tolerance must be > 0 [m/s] (inf: random frames), got "
+                             f"{self.speed_tolerance}")
+        if self.yaw_range < 0.0 or self.joint_noise < 0.0:
+            raise ValueError(f"reset.yaw_range and reset.joint_noise must be >= 0, got {self.yaw_range}, "
+                             f"{self.joint_noise}")
+        if self.start_windows not in ("all", "trackable"):
+            raise ValueError(f"reset.start_windows must be 'all' or 'trackable', got {self.start_windows!r}")
+
+
+@dataclass(kw_only=True)
 class TerminationCfg:
     """Termination thresholds (kernels/terminations.py)."""
 
@@ -216,6 +265,7 @@ class SkateTaskCfg:
     observations: ObservationCfg = field(default_factory=ObservationCfg)
     domain_randomization: DomainRandomizationCfg = field(default_factory=DomainRandomizationCfg)
     terminations: TerminationCfg = field(default_factory=TerminationCfg)
+    reset: ResetCfg = field(default_factory=ResetCfg)
     amp: AmpCfg = field(default_factory=AmpCfg)
     only_positive_rewards: bool = True
     """Clip the task reward of each step at zero (legged_gym's ``only_positive_rewards``): with the paper's weights

@@ -138,11 +138,23 @@ class DiscriminatorOptions:
     """Weight decay of D's output layer (AMPCfg.output_weight_decay)."""
 
 
-OPTION_GROUPS = (RunOptions, RelayOptions, LoggingOptions, PerformanceOptions, DiscriminatorOptions)
+@dataclass(kw_only=True)
+class ConfigOptions:
+    """Any field of the gait config (``env.``) or the learner config (``ppo.``, ``amp.``, ...): see
+    newton_skate/training/overrides.py and docs/cli.md."""
+
+    overrides: Annotated[tuple[str, ...], tyro.conf.arg(name="set", metavar="KEY=VALUE"),
+                         tyro.conf.UseAppendAction] = ()
+    """KEY=VALUE, repeatable, e.g. --set ppo.learning_rate=1e-4 --set env.reset.speed_tolerance=inf; stored in
+    config.json and the checkpoints, kept by a resumed run."""
+
+
+OPTION_GROUPS = (RunOptions, RelayOptions, LoggingOptions, PerformanceOptions, DiscriminatorOptions, ConfigOptions)
 
 
 @dataclass(kw_only=True)
-class TrainArgs(DiscriminatorOptions, PerformanceOptions, LoggingOptions, RelayOptions, RunOptions, GaitOption):
+class TrainArgs(ConfigOptions, DiscriminatorOptions, PerformanceOptions, LoggingOptions, RelayOptions, RunOptions,
+                GaitOption):
     """Options of ``python train.py``, flat (every group's fields)."""
 
 
@@ -155,13 +167,14 @@ class TrainCommand(GaitOption):
     logging: LoggingOptions = field(default_factory=LoggingOptions)
     performance: PerformanceOptions = field(default_factory=PerformanceOptions)
     discriminator: DiscriminatorOptions = field(default_factory=DiscriminatorOptions)
+    config: ConfigOptions = field(default_factory=ConfigOptions)
     verbose: Annotated[bool, tyro.conf.FlagCreatePairsOff] = False
     """Show library logs and full tracebacks (read before parsing, by newton_skate.cli.run_main)."""
 
     def to_args(self) -> TrainArgs:
         """The flat ``TrainArgs`` of this command line."""
         values = {"gait": self.gait}
-        for group in (self.run, self.relay, self.logging, self.performance, self.discriminator):
+        for group in (self.run, self.relay, self.logging, self.performance, self.discriminator, self.config):
             values |= {f.name: getattr(group, f.name) for f in dataclasses.fields(group)}
         return TrainArgs(**values)
 
@@ -170,4 +183,5 @@ TRAIN_EXAMPLES = """\
 examples:
   python train.py --gait pump --max-iterations 3 --run-name quickstart     # CPU smoke run (64 envs)
   python train.py --gait push --num-envs 4096 --max-minutes 30              # GPU, 30-minute budget
-  python train.py --gait pump --resume policies/pump --handover policies/pump --max-minutes 6   # a relay chunk"""
+  python train.py --gait pump --resume policies/pump --handover policies/pump --max-minutes 6   # a relay chunk
+  python train.py --gait push --set ppo.learning_rate=1e-4 --set env.reset.speed_tolerance=0.05   # any config field"""

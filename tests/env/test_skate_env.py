@@ -127,9 +127,18 @@ def test_evaluation_config_is_nominal():
     np.testing.assert_allclose(env.buf.command.numpy()[:, 0], 0.3)
 
 
+def _reference_starts(gait: str, **reset) -> object:
+    """A gait's training config whose every reset starts from the motion dataset (``reset``: ResetCfg fields)."""
+    cfg = GAITS[gait]()
+    cfg.reset.reference_fraction = 1.0
+    for name, value in reset.items():
+        setattr(cfg.reset, name, value)
+    return cfg
+
+
 def test_reference_state_initialisation_starts_from_dataset_frames():
     dataset = MotionDataset(default_dataset_path("pump"), device="cpu", seed=0)
-    env = SkateEnv(GAITS["pump"](), num_envs=4, device="cpu", seed=3, motion=dataset, reference_init_fraction=1.0)
+    env = SkateEnv(_reference_starts("pump"), num_envs=4, device="cpu", seed=3, motion=dataset)
     windows = env._reference_window.numpy()
     assert np.all(windows >= 0)
     # the AMP history is the dataset window that led to the state, and the state is that window's last frame
@@ -147,10 +156,10 @@ def _heading_speed(quat_xyzw: np.ndarray, lin_vel_w: np.ndarray) -> np.ndarray:
     return lin_vel_w[:, 0] * np.cos(heading) + lin_vel_w[:, 1] * np.sin(heading)
 
 
-def test_reference_start_agrees_with_the_command_and_its_velocities_read_back():
+def test_speed_matched_reference_start_agrees_with_the_command_and_its_velocities_read_back():
     dataset = MotionDataset(default_dataset_path("push"), device="cpu", seed=0)
-    dataset.start_windows = None  # every window a start: the speed match over the whole range
-    env = SkateEnv(GAITS["push"](), num_envs=8, device="cpu", seed=5, motion=dataset, reference_init_fraction=1.0)
+    cfg = _reference_starts("push", speed_tolerance=0.05, command_from_start=False)
+    env = SkateEnv(cfg, num_envs=8, device="cpu", seed=5, motion=dataset)
     s = env.sim.buffers
     for speed in (0.0, 1.0):
         env.set_command((speed, 0.0, 0.0))
@@ -159,7 +168,7 @@ def test_reference_start_agrees_with_the_command_and_its_velocities_read_back():
         frames = dataset.window_end.numpy()[env._reference_window.numpy()]
         states = {k: v.numpy()[frames] for k, v in dataset.states.items()}
         reference_speed = _heading_speed(states["root_quat_xyzw"], states["root_lin_vel_w"])
-        assert np.all(np.abs(reference_speed - speed) <= env.reference_speed_tolerance + 1e-6), reference_speed
+        assert np.all(np.abs(reference_speed - speed) <= cfg.reset.speed_tolerance + 1e-6), reference_speed
         # the simulator reads back the reference's root velocities (Newton's free joint wants the COM velocity)
         np.testing.assert_allclose(s.root_lin_vel_w.numpy(), states["root_lin_vel_w"], atol=1e-4)
         np.testing.assert_allclose(s.root_ang_vel_w.numpy(), states["root_ang_vel_w"], atol=1e-4)
@@ -170,13 +179,14 @@ def test_reference_start_agrees_with_the_command_and_its_velocities_read_back():
 def test_a_command_faster_than_the_trackable_starts_starts_from_the_fastest_of_them():
     dataset = MotionDataset(default_dataset_path("push"), device="cpu", seed=0)
     fastest = float(dataset.window_forward_speed[dataset.start_windows].max())
-    env = SkateEnv(GAITS["push"](), num_envs=8, device="cpu", seed=5, motion=dataset, reference_init_fraction=1.0)
+    cfg = _reference_starts("push", speed_tolerance=0.05, command_from_start=False, start_windows="trackable")
+    env = SkateEnv(cfg, num_envs=8, device="cpu", seed=5, motion=dataset)
     env.set_command((1.0, 0.0, 0.0))
     env.reset()
     speeds = dataset.window_forward_speed.numpy()[env._reference_window.numpy()]
     env.close()
     assert set(env._reference_window.numpy().tolist()) <= set(dataset.start_windows.tolist())
-    assert np.all(np.abs(speeds - fastest) <= env.reference_speed_tolerance + 1e-6), (speeds, fastest)
+    assert np.all(np.abs(speeds - fastest) <= cfg.reset.speed_tolerance + 1e-6), (speeds, fastest)
 
 
 def test_shin_contact_is_penalized_and_a_trunk_contact_ends_the_episode():

@@ -1,0 +1,120 @@
+"""Is it skating? Per-step log of the forward motion of the living worlds in the move phase, on the device.
+
+A standing robot lives long and, in the 2 s hold and 3 s stop of the Pump profile, tracks its zero command
+perfectly: episode length and reward cannot tell it from a skater. These entries can (``MOTION_LOG_KEYS``):
+
+- ``Motion/move_forward_speed``: mean heading-frame forward speed [m/s] of the worlds whose command v_x exceeds
+  ``move_threshold`` (the move phase), and ``Motion/move_command_speed`` their mean command;
+- ``Motion/move_speed_ratio``: the ratio of the two sums (1: the command is met; a stander: 0);
+- ``Motion/move_tracking``: their mean tracking factor phi of ``track_lin_vel_x_exp`` (term / (weight dt), in
+  [0, 1]);
+- ``Motion/move_fraction``: the share of worlds in the move phase;
+- ``Motion/episode_forward_distance``: mean over the worlds that end this step of the distance [m] travelled
+  forward in their episode (the integral of the heading-frame forward speed: rocking in place sums to ~0).
+
+A step without a world in the move phase (or without an ending episode) keeps the previous value, as
+``kernels/episode.py`` does for its episode means.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+from newton_skate.kernels.math import yaw_from_quat
+
+MOTION_LOG_KEYS = (
+    "Motion/move_forward_speed",
+    "Motion/move_command_speed",
+    "Motion/move_speed_ratio",
+    "Motion/move_tracking",
+    "Motion/move_fraction",
+    "Motion/episode_forward_distance",
+)
+SCRATCH_SIZE = 7
+"""speed sum, command sum, phi sum, move count, distance sum of ending worlds, ending count, world count."""
+
+
+@wp.kernel
+def accumulate_motion_log_kernel(
+    done: wp.array[wp.int32],
+    root_quat: wp.array[wp.quat],
+    root_lin_vel: wp.array[wp.vec3],
+    command: wp.array[wp.vec3],
+    terms: wp.array2d[float],
+    track_term: int,
+    track_weight_dt: float,
+    move_threshold: float,
+    dt: float,
+    # in/out
+    distance: wp.array[float],
+    scratch: wp.array[float],
+):
+    world = wp.tid()
+    v = root_lin_vel[world]
+    yaw = yaw_from_quat(root_quat[world])
+    forward = v[0] * wp.cos(yaw) + v[1] * wp.sin(yaw)
+    if not wp.isfinite(forward):
+        forward = 0.0  # a diverged world (it is reset this step) must not poison the means
+    travelled = distance[world] + forward * dt
+    wp.atomic_add(scratch, 6, 1.0)
+    commanded = command[world][0]
+    if commanded > move_threshold:
+        wp.atomic_add(scratch, 0, forward)
+        wp.atomic_add(scratch, 1, commanded)
+        wp.atomic_add(scratch, 2, terms[world, track_term] / track_weight_dt)
+        wp.atomic_add(scratch, 3, 1.0)
+    if done[world] != 0:
+        wp.atomic_add(scratch, 4, travelled)
+        wp.atomic_add(scratch, 5, 1.0)
+        travelled = 0.0
+    distance[world] = travelled
+
+
+@wp.kernel
+def finish_motion_log_kernel(
+    scratch: wp.array[float],
+    offset: int,
+    # in/out
+    log_values: wp.array[float],
+):
+    moving = scratch[3]
+    if moving > 0.0:
+        log_values[offset + 0] = scratch[0] / moving
+        log_values[offset + 1] = scratch[1] / moving
+        log_values[offset + 2] = scratch[0] / wp.max(scratch[1], 1e-6)
+        log_values[offset + 3] = scratch[2] / moving
+    log_values[offset + 4] = moving / wp.max(scratch[6], 1.0)
+    if scratch[5] > 0.0:
+        log_values[offset + 5] = scratch[4] / scratch[5]
+
+
+def launch_motion_log(
+    done: wp.array,
+    root_quat: wp.array,
+    root_lin_vel: wp.array,
+    command: wp.array,
+    terms: wp.array,
+    *,
+    track_term: int,
+    track_weight: float,
+    move_threshold: float,
+    dt: float,
+    distance: wp.array,
+    scratch: wp.array,
+    log_values: wp.array,
+    offset: int,
+    device=None,
+) -> None:
+    """Write the ``MOTION_LOG_KEYS`` entries at ``log_values[offset:]`` for this step (module docstring);
+    ``distance [W]`` carries each world's forward distance since its reset; ``scratch`` is ``[SCRATCH_SIZE]``."""
+    if track_weight == 0.0:
+        raise ValueError("the motion log needs the nonzero weight of track_lin_vel_x_exp")
+    scratch.zero_()
+    wp.launch(
+        accumulate_motion_log_kernel,
+        dim=done.shape[0],
+        inputs=[done, root_quat, root_lin_vel, command, terms, int(track_term), float(track_weight * dt),
+                float(move_threshold), float(dt)],
+        outputs=[distance, scratch],
+        device=device,
+    )
+    wp.launch(finish_motion_log_kernel, dim=1, inputs=[scratch, int(offset)], outputs=[log_values], device=device)

@@ -1,0 +1,53 @@
+"""The motion log tells a skater from a stander (kernels/motion_log.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from newton_skate.env.skate_env import SkateEnv
+from newton_skate.kernels.motion_log import MOTION_LOG_KEYS
+from newton_skate.tasks import GAITS
+
+
+def _log(extras: dict) -> dict[str, float]:
+    return {k: float(extras["log"][k]) for k in MOTION_LOG_KEYS}
+
+
+def test_a_standing_robot_reads_as_not_moving_and_a_pushed_one_as_moving():
+    cfg = GAITS["pump"](evaluation=True)
+    cfg.episode_length = 0.6  # time-outs after 30 steps: the episode distance is logged
+    env = SkateEnv(cfg, num_envs=2, device="cpu", seed=1)
+    env.set_command((0.4, 0.0, 0.0))
+    zeros = torch.zeros(2, env.num_actions)
+    env.step(zeros)  # the override is the command of the next step
+    _, _, _, extras = env.step(zeros)
+    standing = _log(extras)
+    assert standing["Motion/move_fraction"] == pytest.approx(1.0)
+    assert standing["Motion/move_command_speed"] == pytest.approx(0.4, abs=1e-5)
+    assert abs(standing["Motion/move_forward_speed"]) < 0.05
+    assert standing["Motion/move_speed_ratio"] < 0.15
+    assert standing["Motion/move_tracking"] < 0.3  # phi of a 0.4 m/s error
+
+    env.kick_base(np.tile([0.4, 0.0, 0.0], (2, 1)))
+    seen, ended = [], None
+    for _ in range(32):
+        _, _, done, extras = env.step(zeros)
+        if bool(done.any()) and ended is None:
+            ended = _log(extras)["Motion/episode_forward_distance"]
+        seen.append(_log(extras))
+    assert seen[0]["Motion/move_forward_speed"] > 0.3
+    assert seen[0]["Motion/move_speed_ratio"] > 0.75
+    assert seen[25]["Motion/move_tracking"] > 0.7  # phi reads the filtered velocity (alpha 0.1): it lags the kick
+    # gliding ~0.38 m/s for the rest of the 0.6 s episode: ~0.21 m forward
+    assert ended is not None and 0.16 < ended < 0.25, ended
+    env.close()
+
+
+def test_a_zero_command_is_not_the_move_phase():
+    env = SkateEnv(GAITS["push"](evaluation=True), num_envs=2, device="cpu", seed=1)
+    env.set_command((0.0, 0.0, 0.0))
+    env.step(torch.zeros(2, env.num_actions))
+    _, _, _, extras = env.step(torch.zeros(2, env.num_actions))
+    assert _log(extras)["Motion/move_fraction"] == 0.0
+    env.close()
