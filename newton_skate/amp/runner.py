@@ -46,6 +46,8 @@ class SkateRunner(OnPolicyRunner):
         """Learning iterations completed (over all resumed chunks); the next one has this index in a relay."""
         self.loaded_state: dict | None = None
         """Metadata of the state this runner was resumed from (relay folder or checkpoint), None for a fresh run."""
+        self.config_overrides: list[str] = []
+        """``train.py --set`` overrides of this run, saved in every checkpoint (a resume applies them again)."""
 
     # ------------------------------------------------------------------ resumable training state
 
@@ -173,6 +175,7 @@ class SkateRunner(OnPolicyRunner):
             "gait": self.contract["gait"],
             "wheel_model": self.contract["wheel_model"],
             "layout_signature": self.contract["layout_signature"],
+            "overrides": list(self.config_overrides),
             **self.training_state(),
         }
         super().save(path, infos)

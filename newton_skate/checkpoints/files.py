@@ -82,3 +82,18 @@ def resolve_policy_source(text: str | Path, *, gait: str | None = None, flag: st
         raise CliError(f"{flag} {path} is a folder with neither model_<it>.pt checkpoints (a training run) nor "
                        "state.pt (a relay folder)")
     return resolve_checkpoint(path, gait=gait, flag=flag)
+
+
+def stored_overrides(path: str | Path) -> list[str]:
+    """The ``train.py --set`` overrides a relay folder / ``state.pt`` or a ``model_<it>.pt`` was trained with ([]
+    for one saved before overrides were stored)."""
+    import torch
+
+    from newton_skate.checkpoints.relay_state import is_relay_state, read_state
+
+    path = Path(path)
+    if is_relay_state(path):
+        return list(read_state(path).get("overrides") or [])
+    saved = torch.load(path, map_location="cpu", weights_only=False)
+    meta = (saved.get("infos") or {}).get("newton_skate") or {}
+    return list(meta.get("overrides") or [])

@@ -78,7 +78,8 @@ def read_state(path: str | os.PathLike) -> dict:
 
 
 def build_state(*, actor: dict, critic: dict, discriminator: dict, iteration: int, sim_step_counter: int,
-                learning_rate: float, contract: dict, config: dict | None, relay: dict) -> dict:
+                learning_rate: float, contract: dict, config: dict | None, relay: dict,
+                overrides: list[str] | tuple[str, ...] = ()) -> dict:
     """Assemble a relay state dict from network state dicts and the training counters."""
     return {
         "format": FORMAT,
@@ -94,6 +95,7 @@ def build_state(*, actor: dict, critic: dict, discriminator: dict, iteration: in
         "contract": contract,
         "config": config,
         "relay": dict(relay),
+        "overrides": list(overrides),  # train.py --set overrides it was trained with; a resume applies them again
     }
 
 
@@ -114,7 +116,7 @@ def state_from_checkpoint(checkpoint: str | os.PathLike, *, contract: dict, conf
     state = build_state(actor=saved["actor_state_dict"], critic=saved["critic_state_dict"],
                         discriminator=saved["discriminator_state_dict"], iteration=saved["iter"] + 1,
                         sim_step_counter=meta["sim_step_counter"], learning_rate=learning_rate, contract=contract,
-                        config=config, relay=relay)
+                        config=config, relay=relay, overrides=meta.get("overrides", ()))
     optimizers = {"optimizer_state_dict": saved["optimizer_state_dict"],
                   "discriminator_optimizer_state_dict": saved.get("discriminator_optimizer_state_dict")}
     return state, optimizers
@@ -146,7 +148,8 @@ def runner_state(runner, *, relay: dict, config: dict | None = None) -> dict:
     return build_state(actor=alg._raw_actor.state_dict(), critic=alg._raw_critic.state_dict(),
                        discriminator=alg.discriminator.state_dict(), iteration=runner.iterations_done,
                        sim_step_counter=runner.sim_step_counter, learning_rate=alg.learning_rate,
-                       contract=runner.contract, config=config if config is not None else runner.cfg, relay=relay)
+                       contract=runner.contract, config=config if config is not None else runner.cfg, relay=relay,
+                       overrides=getattr(runner, "config_overrides", ()))
 
 
 def load_relay_state(runner, path: str | os.PathLike, load_cfg: dict | None = None) -> dict:

@@ -46,6 +46,7 @@ PROGRESS_COLUMNS = (
     "sim_step_counter",
     "mean_episode_length_s", "mean_task_reward", "mean_style_reward", "d_ref_minus_d_pi", "style_share",
     "action_std", "learning_rate", "kl_first", "kl_last", "lr_min", "lr_max",
+    "move_forward_speed", "move_speed_ratio", "move_tracking", "episode_forward_distance", "value_loss", "overrides",
 )
 """Fixed leading columns; ``term_<reason>`` (termination shares) and ``eval_*`` columns follow."""
 
@@ -117,6 +118,12 @@ def training_columns(iterations: list[dict], control_dt: float, last: int = STAT
         "lr_min": mean(lambda it: first(it, ("episode", "PPO/lr_min"))),
         "lr_max": mean(lambda it: first(it, ("episode", "PPO/lr_max"))),
         "env_steps_per_s": mean(lambda it: it["env_steps"] / max(it["collect_s"] + it["learn_s"], 1e-9)),
+        # is it skating? (kernels/motion_log.py): a standing robot lives long but reads ~0 here
+        "move_forward_speed": mean(lambda it: first(it, ("episode", "Motion/move_forward_speed"))),
+        "move_speed_ratio": mean(lambda it: first(it, ("episode", "Motion/move_speed_ratio"))),
+        "move_tracking": mean(lambda it: first(it, ("episode", "Motion/move_tracking"))),
+        "episode_forward_distance": mean(lambda it: first(it, ("episode", "Motion/episode_forward_distance"))),
+        "value_loss": mean(lambda it: first(it, ("losses", "value"), ("losses", "value_function"))),
     }
     names = dict.fromkeys(k for it in tail for k in it.get("episode", {}) if k.startswith("Episode_Termination/"))
     for key in names:
@@ -242,6 +249,7 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
         "num_envs": config.get("num_envs"),
         "chunk_startup_s": chunk.get("startup_s", math.nan),
         "sim_step_counter": state["sim_step_counter"],
+        "overrides": " ".join(state.get("overrides") or []),
     }
     row.update(training_columns(iterations, contract["control_dt"]))
     if evaluation is not None:

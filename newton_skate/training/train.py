@@ -102,6 +102,23 @@ def check_train_args(args) -> None:
         args.resume = resolve_policy_source(args.resume, gait=args.gait, flag="--resume")
     if args.log_root.exists() and not args.log_root.is_dir():
         raise CliError(f"--log-root {args.log_root} is a file, not a folder")
+    args.overrides = tuple(resolve_overrides(args))
+
+
+def resolve_overrides(args) -> list[str]:
+    """The run's ``--set`` list: a resumed run's stored overrides, then the given ones (a key given again takes its
+    new value); each is checked against fresh configs here, before anything is built."""
+    from newton_skate.amp.runner_cfg import RUNNER_CFGS
+    from newton_skate.checkpoints.files import stored_overrides
+    from newton_skate.tasks import GAITS
+    from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override
+
+    stored = stored_overrides(args.resume) if args.resume is not None else []
+    texts = merge_overrides(stored, getattr(args, "overrides", ()))
+    overrides = [parse_override(text) for text in texts]
+    env_cfg = apply_overrides(GAITS[args.gait](), overrides, tree="env")
+    apply_overrides(RUNNER_CFGS[args.gait](env_cfg), overrides, tree="learner")
+    return texts
 
 
 def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--motion-file") -> None:
@@ -133,6 +150,7 @@ def build_run(args: TrainArgs):
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset
     from newton_skate.tasks import GAITS
+    from newton_skate.training.overrides import apply_overrides, parse_override
 
     if args.gait not in GAITS:
         raise ValueError(f"unknown gait {args.gait!r}; choose one of {sorted(GAITS)}")
@@ -149,7 +167,8 @@ def build_run(args: TrainArgs):
     num_envs = args.num_envs if args.num_envs is not None else GPU_DEFAULT_ENVS if on_gpu else CPU_DEFAULT_ENVS
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-    env_cfg = GAITS[args.gait]()
+    overrides = [parse_override(text) for text in args.overrides]
+    env_cfg = apply_overrides(GAITS[args.gait](), overrides, tree="env")
     motion_path = args.motion_file or (REPO_ROOT / env_cfg.amp.motion_file)
     dataset = MotionDataset(motion_path, device=device, seed=args.seed + rank)
 
@@ -167,6 +186,7 @@ def build_run(args: TrainArgs):
         learner.num_steps_per_env = args.num_steps_per_env
     if args.save_interval is not None:
         learner.save_interval = args.save_interval
+    apply_overrides(learner, overrides, tree="learner")  # --set wins over the dedicated flags
     run_name = args.run_name or datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
     log_dir = Path(args.log_root) / args.gait / run_name
 
@@ -193,6 +213,7 @@ def build_run(args: TrainArgs):
         (log_dir / "config.json").write_text(json.dumps(resolved, indent=2, default=str))
     runner = ResumableRunner(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device,
                              contract=contract)
+    runner.config_overrides = list(args.overrides)
     runner.alg.set_motion_reference(dataset)
     if args.resume is not None:
         runner.load_checked(args.resume)
