@@ -46,6 +46,7 @@ PRESETS: dict[str, dict] = {
     "updates_1": {"num_updates_per_iteration": 1},
     "logit_reg": {"logit_reg_weight": 0.01},
     "weight_decay": {"weight_decay": 1e-3, "output_weight_decay": 1e-1},
+    "no_velocities": {"zero_blocks": ("joint_vel", "root_ang_vel")},
 }
 """Named settings: ``AMPCfg`` overrides of the gait's learner config (``default``: none, today's defaults;
 ``old``: the learner as it was before the saturation controls)."""
@@ -107,8 +108,27 @@ def parse_setting(text: str) -> tuple[str, dict]:
                 raise ValueError(f"setting {text!r}: unknown base {value!r}; presets are {sorted(PRESETS)}")
             overrides = {**PRESETS[value], **overrides}
             continue
-        overrides[key] = value if key == "optimizer" else (int(value) if value.lstrip("-").isdigit() else float(value))
+        if key == "optimizer":
+            overrides[key] = value
+        elif key == "zero_blocks":  # benchmark-only: blocks zeroed in policy and reference windows alike
+            overrides[key] = tuple(filter(None, value.split("+")))
+        elif "/" in value:  # one value per AMP frame block: normalizer_std_floor=0/0.5/0/0/0.3
+            overrides[key] = tuple(float(v) for v in value.split("/"))
+        else:
+            overrides[key] = int(value) if value.lstrip("-").isdigit() else float(value)
     return name, overrides
+
+
+def block_mask(blocks: tuple[str, ...], dim: int) -> torch.Tensor:
+    """``[dim]`` ones with the features of the named AMP frame blocks (``AMP_FRAME_TERMS`` names) zeroed."""
+    from newton_skate.kernels.amp import AMP_FRAME_SIZE, AMP_FRAME_TERMS
+
+    names = [n for n, _ in AMP_FRAME_TERMS]
+    unknown = sorted(set(blocks) - set(names))
+    if unknown:
+        raise ValueError(f"zero_blocks: unknown blocks {unknown}; the blocks are {names}")
+    frame = torch.cat([torch.full((size,), 0.0 if n in blocks else 1.0) for n, size in AMP_FRAME_TERMS])
+    return frame.repeat(dim // AMP_FRAME_SIZE)
 
 
 def collect_windows(args: Args) -> tuple[torch.Tensor, object]:
@@ -144,6 +164,10 @@ def run_setting(alg, name: str, overrides: dict, windows: torch.Tensor, args: Ar
 
     rollout_size = windows.shape[1]
     overrides = dict(overrides)
+    mask = block_mask(overrides.pop("zero_blocks", ()), windows.shape[-1]).to(windows.device)
+    windows = windows * mask
+    sample_reference = alg.base_sample_reference
+    alg._sample_reference = lambda n: sample_reference(n) * mask.to(alg.device)
     if overrides.get("batch_size") == OLD_BATCH:
         overrides["batch_size"] = max(1, rollout_size // 4)
     alg.amp_cfg = dataclasses.replace(alg.base_amp_cfg, **overrides)
@@ -227,6 +251,7 @@ def main(args: Args) -> Path:
             print(f"[disc_saturation] saved them to {windows_path}", flush=True)
     alg = runner.alg
     alg.base_amp_cfg = alg.amp_cfg
+    alg.base_sample_reference = alg._sample_reference
     path = args.out / f"disc_saturation_{args.gait}.csv"
     new_file = not path.exists()
     with open(path, "a", newline="") as file:

@@ -1,12 +1,21 @@
-"""Learning smoke run on the CPU: does a change help a fresh policy learn, before a GPU window is spent on it?
+"""Learning gate on the CPU: does the policy learn, or does a filling episode buffer only look like it?
 
-    python -m benchmarks.learning_smoke --gaits pump push --minutes 6 --out-dir benchmarks/results/learning_smoke
+    python -m benchmarks.learning_smoke --gaits pump push --minutes 6
 
-Trains each gait with ``train.py`` (64 worlds, fixed seed, ``--max-minutes``) and reads its ``iterations.jsonl``:
-per iteration the mean episode length [s], task and style reward per step, the KL of the first and the last
-mini-batch, the learning-rate range and the action std. Writes ``<gait>.csv`` and one figure ``learning_smoke.png``
-and prints, per gait, the mean episode length of the first and the last ``--window`` iterations. A benchmark, not
-a test: a few CPU minutes are far too few steps to call a policy trained, but enough to see episodes grow.
+Per gait, two ``train.py`` processes side by side with the same seed and worlds (64, ``--max-minutes``): the
+**trained** run and a **frozen** control whose policy never changes (``ppo.learning_rate=0``, fixed schedule; the
+env, resets, discriminator and normalizers run as in training). rsl-rl's episode-length buffer fills over the first
+~15 iterations in both (``init_at_random_ep_len``), so a first-vs-last comparison reads the fill as learning (the
+2026-12-16 smoke did). The verdict compares the two runs over the same late iterations and judges the slope after
+the fill: per run the mean of iterations ``settle``..``settle + window - 1`` and of the last ``window``; the trained
+run *learns* when its last-window episode length exceeds the frozen run's by ``margin`` (relative) while the frozen
+run stays within it of its own settled value, and the report lists the motion signals beside it (move-phase
+forward speed and tracking, forward distance per episode: a standing robot lives long but does not move). The
+untrained baseline, the first-episode length under the initial noise (``analysis.start_probes --probe noise``), is
+printed beside them when ``--baseline`` is on.
+
+Writes ``<gait>_trained.csv``, ``<gait>_frozen.csv``, ``learning_smoke.png`` and ``summary.json``. A benchmark, not
+a test: a few CPU minutes are far too few steps to train a skater; what they can show is which run is which.
 """
 
 from __future__ import annotations
@@ -37,24 +46,43 @@ COLUMNS = {
     "lr_min": lambda it: it.get("episode", {}).get("PPO/lr_min"),
     "lr_max": lambda it: it.get("episode", {}).get("PPO/lr_max"),
     "action_std": lambda it: it.get("action_std"),
+    "value_loss": lambda it: it.get("losses", {}).get("value"),
+    "move_forward_speed": lambda it: it.get("episode", {}).get("Motion/move_forward_speed"),
+    "move_speed_ratio": lambda it: it.get("episode", {}).get("Motion/move_speed_ratio"),
+    "move_tracking": lambda it: it.get("episode", {}).get("Motion/move_tracking"),
+    "episode_forward_distance": lambda it: it.get("episode", {}).get("Motion/episode_forward_distance"),
 }
 """CSV column → how to read it from one ``iterations.jsonl`` line."""
 
 
+FROZEN_ARGS = ("--set", "ppo.learning_rate=0", "--set", "ppo.schedule=fixed")
+"""train.py arguments of the frozen control: Adam steps of size 0, no adaptive schedule to raise them."""
+SIGNALS = ("episode_length_s", "move_forward_speed", "move_speed_ratio", "move_tracking", "episode_forward_distance",
+           "task_reward_per_step", "style_reward_per_step", "value_loss", "kl_last")
+"""Columns the summary averages over the settled and the last window."""
+
+
 @dataclass
 class Args:
-    """CPU learning smoke run (module docstring)."""
+    """CPU learning gate (module docstring)."""
 
     gaits: tuple[str, ...] = ("pump", "push")
     minutes: float = 6.0
-    """Training wall clock per gait (train.py --max-minutes; start-up comes on top)."""
+    """Training wall clock per run (train.py --max-minutes; start-up comes on top). Both runs of a gait share the
+    machine, so they see the same load."""
     num_envs: int = 64
     seed: int = 1
+    settle: int = 15
+    """First iteration after the episode-length fill transient."""
     window: int = 10
-    """Iterations averaged at the start and at the end of the summary."""
+    """Iterations averaged from ``settle`` and at the end."""
+    margin: float = 0.1
+    """Relative lead of the trained run's last-window episode length over the frozen run's that reads as learning."""
+    baseline: bool = False
+    """Also run the untrained-baseline noise probe (32 worlds, 3 s) per gait."""
     out_dir: Path = REPO_ROOT / "benchmarks" / "results" / "learning_smoke"
     train_args: tuple[str, ...] = field(default_factory=tuple)
-    """Extra train.py arguments (e.g. ``--disc-learning-rate 1e-5``)."""
+    """Extra train.py arguments for both runs (e.g. ``--set ppo.learning_rate=3e-4``)."""
 
 
 def rows_from_iterations(lines: list[dict], control_dt: float) -> list[dict]:
@@ -70,83 +98,141 @@ def rows_from_iterations(lines: list[dict], control_dt: float) -> list[dict]:
     return rows
 
 
-def summary(rows: list[dict], window: int) -> dict:
-    """Mean episode length [s] of the first and last ``window`` iterations that report one, and their ratio."""
-    lengths = [r["episode_length_s"] for r in rows if r["episode_length_s"] is not None]
-    if not lengths:
-        return {"iterations": len(rows), "first_s": float("nan"), "last_s": float("nan"), "ratio": float("nan")}
-    first, last = float(np.mean(lengths[:window])), float(np.mean(lengths[-window:]))
-    kl_last = [r["kl_last"] for r in rows[-window:] if r["kl_last"] is not None]
-    return {"iterations": len(rows), "env_steps": rows[-1]["env_steps"], "first_s": first, "last_s": last,
-            "ratio": last / first if first > 0 else float("nan"),
-            "kl_last": float(np.mean(kl_last)) if kl_last else float("nan")}
+def window_means(rows: list[dict], start: int, stop: int | None) -> dict[str, float]:
+    """Mean of each of ``SIGNALS`` over ``rows[start:stop]`` (NaN where none logged it)."""
+    part = rows[start:stop]
+    means = {}
+    for key in SIGNALS:
+        values = [r[key] for r in part if r.get(key) is not None and np.isfinite(r[key])]
+        means[key] = float(np.mean(values)) if values else float("nan")
+    return means
 
 
-def train(gait: str, args: Args, log_root: Path) -> Path:
-    """Run one train.py process; return its run folder."""
-    run = f"smoke_{gait}"
+def summary(rows: list[dict], *, settle: int, window: int) -> dict:
+    """The settled window (from ``settle``) and the last ``window`` iterations of one run."""
+    if len(rows) < settle + 2 * window:
+        return {"iterations": len(rows), "too_short": True}
+    return {"iterations": len(rows), "env_steps": rows[-1]["env_steps"],
+            "settled": window_means(rows, settle, settle + window), "last": window_means(rows, -window, None)}
+
+
+def verdict(trained: dict, frozen: dict, margin: float) -> str:
+    """"learns", "does not learn" or "too short" from the two runs' summaries (module docstring)."""
+    if trained.get("too_short") or frozen.get("too_short"):
+        return "too short"
+    ours, control = trained["last"]["episode_length_s"], frozen["last"]["episode_length_s"]
+    drift = abs(control / frozen["settled"]["episode_length_s"] - 1.0)
+    if ours > (1.0 + margin) * control and drift < margin:
+        return "learns"
+    return "does not learn" if drift < margin else "undecided (the frozen control drifts)"
+
+
+def train(gait: str, args: Args, log_root: Path, arm: str) -> subprocess.Popen:
+    """Start one train.py process (``arm``: trained or frozen); return it (its run folder is
+    ``log_root/<gait>/smoke_<gait>_<arm>``)."""
+    run = f"smoke_{gait}_{arm}"
     cmd = [sys.executable, str(REPO_ROOT / "train.py"), "--gait", gait, "--num-envs", str(args.num_envs),
            "--seed", str(args.seed), "--max-iterations", "100000", "--max-minutes", str(args.minutes),
-           "--run-name", run, "--log-root", str(log_root), "--save-interval", "100000", *args.train_args]
+           "--run-name", run, "--log-root", str(log_root), "--save-interval", "100000", "--overwrite",
+           *args.train_args, *(FROZEN_ARGS if arm == "frozen" else ())]
     print("[learning_smoke]", " ".join(cmd), flush=True)
-    subprocess.run(cmd, check=True, cwd=REPO_ROOT)
-    return log_root / gait / run
+    return subprocess.Popen(cmd, cwd=REPO_ROOT)
 
 
-def write_figure(results: dict[str, list[dict]], path: Path) -> None:
-    """Episode length, task/style reward and KL against env steps, one column per gait."""
+def write_figure(results: dict[str, dict[str, list[dict]]], path: Path, baselines: dict[str, float]) -> None:
+    """Episode length, move-phase forward speed, task/style reward and KL against iterations, trained beside frozen,
+    one column per gait."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, len(results), figsize=(5.5 * len(results), 8), squeeze=False, sharex="col")
-    for col, (gait, rows) in enumerate(results.items()):
-        steps = np.array([r["env_steps"] for r in rows]) / 1e3
-
-        def series(key, rows=rows):
-            return np.array([np.nan if r[key] is None else r[key] for r in rows], dtype=float)
-
-        axes[0, col].plot(steps, series("episode_length_s"))
-        axes[0, col].set_ylabel("mean episode length [s]")
+    panels = (("episode_length_s", "mean episode length [s]"), ("move_forward_speed", "move-phase forward speed [m/s]"),
+              ("move_tracking", "move-phase tracking phi"), ("style_reward_per_step", "style r_amp per step"))
+    fig, axes = plt.subplots(len(panels), len(results), figsize=(5.5 * len(results), 10), squeeze=False,
+                             sharex="col")
+    for col, (gait, arms) in enumerate(results.items()):
+        for arm, rows in arms.items():
+            its = np.array([r["iteration"] for r in rows])
+            for row_index, (key, label) in enumerate(panels):
+                values = np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=float)
+                axes[row_index, col].plot(its, values, label=arm, color="C0" if arm == "trained" else "C7")
+                axes[row_index, col].set_ylabel(label)
+        if gait in baselines:
+            axes[0, col].axhline(baselines[gait], color="C3", ls="--", lw=1, label="untrained, first episode")
         axes[0, col].set_title(gait)
-        axes[1, col].plot(steps, series("task_reward_per_step"), label="task")
-        axes[1, col].plot(steps, series("style_reward_per_step"), label="style r_amp")
-        axes[1, col].set_ylabel("reward per step")
-        axes[1, col].legend()
-        axes[2, col].semilogy(steps, np.maximum(series("kl_last"), 1e-6), label="KL, last mini-batch")
-        axes[2, col].semilogy(steps, np.maximum(series("kl_first"), 1e-6), label="KL, first mini-batch")
-        axes[2, col].set_ylabel("KL")
-        axes[2, col].set_xlabel("env steps [k]")
-        axes[2, col].legend()
+        axes[0, col].legend(fontsize=8)
+        axes[-1, col].set_xlabel("iteration")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def main(args: Args) -> None:
-    from newton_skate.kernels.math import DT_CONTROL
     from newton_skate.relay.handover import read_iterations
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     log_root = args.out_dir / "runs"
-    results = {}
+    results, summaries, baselines = {}, {}, {}
     for gait in args.gaits:
-        run_dir = train(gait, args, log_root)
-        rows = rows_from_iterations(read_iterations(run_dir), DT_CONTROL)
-        with open(args.out_dir / f"{gait}.csv", "w", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=list(COLUMNS))
-            writer.writeheader()
-            writer.writerows(rows)
-        results[gait] = rows
-        s = summary(rows, args.window)
-        print(f"[learning_smoke] {gait}: {s['iterations']} iterations, {s.get('env_steps', 0)} env steps; episode "
-              f"length first {args.window} it. {s['first_s']:.2f} s -> last {s['last_s']:.2f} s (x{s['ratio']:.2f});"
-              f" KL at the end of an update {s['kl_last']:.4f}", flush=True)
-    write_figure(results, args.out_dir / "learning_smoke.png")
-    (args.out_dir / "summary.json").write_text(json.dumps({g: summary(r, args.window) for g, r in results.items()},
-                                                          indent=1))
+        processes = {arm: train(gait, args, log_root, arm) for arm in ("trained", "frozen")}
+        for arm, process in processes.items():
+            if process.wait() != 0:
+                raise SystemExit(f"[learning_smoke] the {gait} {arm} run failed (exit {process.returncode})")
+        control_dt = _control_dt()
+        results[gait], summaries[gait] = {}, {}
+        for arm in processes:
+            rows = rows_from_iterations(read_iterations(log_root / gait / f"smoke_{gait}_{arm}"), control_dt)
+            with open(args.out_dir / f"{gait}_{arm}.csv", "w", newline="") as file:
+                writer = csv.DictWriter(file, fieldnames=list(COLUMNS))
+                writer.writeheader()
+                writer.writerows(rows)
+            results[gait][arm] = rows
+            summaries[gait][arm] = summary(rows, settle=args.settle, window=args.window)
+        summaries[gait]["verdict"] = verdict(summaries[gait]["trained"], summaries[gait]["frozen"], args.margin)
+        if args.baseline:
+            from newton_skate.analysis.start_probes import _probe_std, probe_noise
+
+            probe = probe_noise(gait, action_std=_probe_std(gait, _NoStd()), num_envs=32)
+            baselines[gait] = probe.mean_up_seconds
+            summaries[gait]["untrained_first_episode_s"] = probe.mean_up_seconds
+        print(format_summary(gait, summaries[gait], args), flush=True)
+    write_figure(results, args.out_dir / "learning_smoke.png", baselines)
+    (args.out_dir / "summary.json").write_text(json.dumps(summaries, indent=1))
+
+
+class _NoStd:
+    """``start_probes._probe_std``'s arguments for the actor's own initial std."""
+
+    action_std = None
+    std_fraction = None
+
+
+def _control_dt() -> float:
+    from newton_skate.sim.config import SimConfig
+
+    return SimConfig(num_worlds=1).control_dt
+
+
+def format_summary(gait: str, result: dict, args: Args) -> str:
+    """A few lines per gait: settled and last window of each run, and the verdict."""
+    lines = [f"[learning_smoke] {gait}: {result['verdict']}"]
+    for arm in ("trained", "frozen"):
+        s = result[arm]
+        if s.get("too_short"):
+            lines.append(f"  {arm}: only {s['iterations']} iterations")
+            continue
+        parts = []
+        for key, fmt in (("episode_length_s", "{:.2f} s"), ("move_forward_speed", "{:.3f} m/s"),
+                         ("move_tracking", "phi {:.3f}"), ("episode_forward_distance", "{:.2f} m")):
+            parts.append(f"{key} {fmt.format(s['settled'][key])} -> {fmt.format(s['last'][key])}")
+        lines.append(f"  {arm} ({s['iterations']} it., it. {args.settle}-{args.settle + args.window - 1} -> last "
+                     f"{args.window}): " + "; ".join(parts))
+    if "untrained_first_episode_s" in result:
+        lines.append(f"  untrained policy, first episode under the initial noise: "
+                     f"{result['untrained_first_episode_s']:.2f} s")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
-    main(tyro.cli(Args))
+    main(tyro.cli(Args, prog="python -m benchmarks.learning_smoke"))

@@ -79,6 +79,20 @@ UNCLIPPED_TASK_REWARD_KEY = "task_reward_unclipped"
 """``extras`` key of the env's per-world task reward before its clip at zero (SkateEnv), ``[num_envs]``."""
 
 
+def per_feature(block_values: tuple[float, ...], dim: int) -> torch.Tensor | None:
+    """Expand one value per AMP frame block (``kernels.amp.AMP_FRAME_TERMS``) to every feature of a flattened window
+    ``[dim]`` (frames oldest first); None for ``()``."""
+    if not block_values:
+        return None
+    from newton_skate.kernels.amp import AMP_FRAME_SIZE, AMP_FRAME_TERMS
+
+    frame = torch.cat([torch.full((size,), float(v)) for (_, size), v in zip(AMP_FRAME_TERMS, block_values,
+                                                                             strict=True)])
+    if dim % AMP_FRAME_SIZE != 0:
+        raise ValueError(f"AMP windows of {dim} values are not whole frames of {AMP_FRAME_SIZE}")
+    return frame.repeat(dim // AMP_FRAME_SIZE)
+
+
 @runtime_checkable
 class AMPReference(Protocol):
     """Source of reference AMP windows (the motion dataset)."""
@@ -152,6 +166,10 @@ class AMPPPO(PPO):
         )
         self.discriminator_optimizer.register_load_state_dict_pre_hook(self._configured_discriminator_optimizer_state)
         self.discriminator_update_count = 0
+        floor = per_feature(self.amp_cfg.normalizer_std_floor, amp_dim)
+        self.discriminator.set_std_floor(None if floor is None else floor.to(self.device))
+        noise = per_feature(self.amp_cfg.reference_noise_std, amp_dim)
+        self._reference_noise = None if noise is None or not bool((noise > 0).any()) else noise.to(self.device)
 
     def set_motion_reference(self, reference: AMPReference) -> None:
         """Attach the reference motion source used for D's "real" batches and the normalizer.
@@ -344,7 +362,10 @@ class AMPPPO(PPO):
         """Draw ``n`` reference windows on this device as normal (autograd-capable) tensors."""
         windows = self.motion_reference.sample_amp_windows(n).to(self.device)
         # A dataset that built its tensors under inference mode would otherwise poison D's backward pass
-        return windows.clone() if torch.is_inference(windows) else windows
+        windows = windows.clone() if torch.is_inference(windows) else windows
+        if self._reference_noise is not None:  # AMPCfg.reference_noise_std
+            windows = windows + self._reference_noise * torch.randn_like(windows)
+        return windows
 
     def train_mode(self) -> None:
         """Set train mode for actor, critic and discriminator (the AMP normalizer only learns in train mode)."""

@@ -140,6 +140,8 @@ class Discriminator(nn.Module):
         self.c_amp = c_amp
         self.logit_reg_weight = float(logit_reg_weight)
         self.normalizer = EmpiricalNormalization(input_dim)
+        self.std_floor: torch.Tensor | None = None
+        """``[1, input_dim]`` floor under the normalizer's std (``set_std_floor``), or None."""
         self.mlp = MLP(input_dim, 1, hidden_dims, activation)
         linears = [module for module in self.mlp if isinstance(module, nn.Linear)]
         self.output_layer: nn.Linear = linears[-1]
@@ -208,4 +210,14 @@ class Discriminator(nn.Module):
         norm.count.copy_(total)
         norm._mean += rate * delta_mean
         norm._var += rate * (var_x - norm._var + delta_mean * (mean_x - norm._mean))
-        norm._std.copy_(torch.sqrt(norm._var))
+        std = torch.sqrt(norm._var)
+        if self.std_floor is not None:
+            std = torch.maximum(std, self.std_floor)
+        norm._std.copy_(std)
+
+    def set_std_floor(self, floor: torch.Tensor | None) -> None:
+        """Floor ``[input_dim]`` (raw units) under the normalizer's std from the next update on; None: none. Not saved
+        in the state dict: it is configuration (``AMPCfg.normalizer_std_floor``)."""
+        if floor is not None and floor.shape != (self.input_dim,):
+            raise ValueError(f"std floor must have shape ({self.input_dim},), got {tuple(floor.shape)}")
+        self.std_floor = None if floor is None else floor.to(self.normalizer._std.device).unsqueeze(0)

@@ -48,6 +48,43 @@ class SkateRunner(OnPolicyRunner):
         """Metadata of the state this runner was resumed from (relay folder or checkpoint), None for a fresh run."""
         self.config_overrides: list[str] = []
         """``train.py --set`` overrides of this run, saved in every checkpoint (a resume applies them again)."""
+        per_action = train_cfg.get("init_std_per_action")
+        if per_action is not None:
+            self._set_initial_std(per_action)
+
+    def _set_initial_std(self, per_action: list[float]) -> None:
+        """Set the actor's (scalar-parameterized) std per action; a resume then loads the trained one over it."""
+        distribution = self.alg.actor.distribution
+        param = getattr(distribution, "std_param", None)
+        if param is None or param.shape != (len(per_action),):
+            raise ValueError(f"init_std_per_action needs a scalar-std Gaussian actor with {len(per_action)} outputs")
+        values = torch.as_tensor(per_action, dtype=param.dtype, device=param.device)
+        if not torch.all(torch.isfinite(values) & (values > 0)):
+            raise ValueError(f"init_std_per_action must be finite and > 0, got {per_action}")
+        with torch.no_grad():
+            param.copy_(values)
+
+    def warm_up_normalizers(self, steps: int) -> int:
+        """Fit the actor's and critic's observation normalizers on ``steps`` env steps of the current policy, before
+        the first update; return the observations used (0: nothing to do, already fitted or not normalizing).
+
+        rsl-rl updates the normalizers after the epochs, so a fresh run's first update trains on raw inputs and the
+        first fit then shifts the mean action (KL 2-15 at iteration 0). The warm-up steps are not learned from."""
+        normalizer = getattr(self.alg.actor, "obs_normalizer", None)
+        if steps <= 0 or normalizer is None or not hasattr(normalizer, "count") or int(normalizer.count) > 0:
+            return 0
+        seen = []
+        with torch.inference_mode():
+            obs = self.env.get_observations().to(self.device)
+            for _ in range(steps):
+                actions = self.alg.act(obs)
+                obs, _, _, _ = self.env.step(actions.to(self.env.device))
+                obs = obs.to(self.device)
+                seen.append(obs)
+        batch = torch.cat([o.clone() for o in seen]) if len(seen) > 1 else seen[0].clone()
+        self.alg.actor.update_normalization(batch)
+        self.alg.critic.update_normalization(batch)
+        return int(batch.batch_size[0])
 
     # ------------------------------------------------------------------ resumable training state
 
@@ -139,6 +176,8 @@ class SkateRunner(OnPolicyRunner):
                 raise _TimeBudgetReached
 
         self.logger.log = log_then_check
+        if self.cfg.get("normalizer_warmup_steps") and self.iterations_done == 0:
+            self.warm_up_normalizers(int(self.cfg["normalizer_warmup_steps"]))
         try:
             super().learn(num_learning_iterations, init_at_random_ep_len)
         except _TimeBudgetReached:

@@ -81,6 +81,15 @@ class AMPCfg:
     """Weight decay of D's output layer (weights and bias; HUSKY 1e-1). Off, like ``weight_decay``."""
     replay_buffer_size: int = 1_000_000
     """Policy windows kept for D's "fake" batches (not in the paper; common AMP value)."""
+    normalizer_std_floor: tuple[float, ...] = ()
+    """Floor under the AMP normalizer's std per frame block (``kernels.amp.AMP_FRAME_TERMS`` order: joint positions
+    [rad], joint velocities [rad/s], key points [m], root linear [m/s] and angular velocity [rad/s]); () none. The
+    reference holds some features nearly constant (root angular velocity std 0.022 rad/s), which the normalizer
+    magnifies into a jitter detector (docs/amp.md, "A style signal that survives exploration")."""
+    reference_noise_std: tuple[float, ...] = ()
+    """Std of Gaussian noise added to the reference windows D trains on (and the normalizer sees), per frame block as
+    ``normalizer_std_floor``; () none. Matched to the PD jitter of an exploring policy, it keeps D from telling the
+    two apart by jitter alone; the paper's loss is unchanged."""
 
     def __post_init__(self) -> None:
         """Refuse settings that would make D's training ill-defined, naming the field."""
@@ -94,6 +103,15 @@ class AMPCfg:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"AMPCfg.{name} must be finite and >= 0, got {value}")
+        from newton_skate.kernels.amp import AMP_FRAME_TERMS
+
+        for name in ("normalizer_std_floor", "reference_noise_std"):
+            values = tuple(getattr(self, name))
+            if values and (len(values) != len(AMP_FRAME_TERMS) or not all(math.isfinite(v) and v >= 0
+                                                                           for v in values)):
+                raise ValueError(f"AMPCfg.{name} needs {len(AMP_FRAME_TERMS)} finite values >= 0 (one per AMP frame "
+                                 f"block: {', '.join(n for n, _ in AMP_FRAME_TERMS)}), got {values}")
+            setattr(self, name, tuple(float(v) for v in values))
 
     @classmethod
     def from_task(cls, amp: AmpCfg, **learner_fields: Any) -> AMPCfg:
@@ -114,6 +132,9 @@ class AMPCfg:
         disc = dict(values.get("discriminator", {}))
         if "hidden_dims" in disc:
             disc["hidden_dims"] = tuple(disc["hidden_dims"])  # the dict form stores lists (YAML-friendly)
+        for name in ("normalizer_std_floor", "reference_noise_std"):
+            if name in values:
+                values[name] = tuple(values[name])
         values["discriminator"] = DiscriminatorCfg(**disc)
         unknown = sorted(set(values) - {f.name for f in fields(cls)})
         if unknown:
@@ -135,12 +156,18 @@ class PPOCfg:
     entropy_coef: float = 0.002
     """Entropy bonus (ours: the 0.01 of 2026-12-15 drifted the std up 0.50 -> 0.57; public AMP codes use 0-0.005).
     With a small std its gradient on the std (∝ 1/std) is strong, and ``AMPRunnerCfg.noise_std_range`` caps it."""
-    learning_rate: float = 1.0e-3
-    """Initial learning rate; the adaptive schedule then scales it to keep the KL near ``desired_kl``."""
+    learning_rate: float = 1.0e-4
+    """Initial learning rate; the adaptive schedule then scales it to keep the KL near ``desired_kl``. 1e-4 (MimicKit's;
+    rsl-rl's 1e-3 before 2026-12-18): Adam's first steps move every weight by ~lr, and at 1e-3 iteration 0 reached
+    KL 10.5 and moved the mean action 0.54 sigma (Pump, 16 CPU worlds; 1e-4: KL 0.08, 0.10 sigma with the
+    normalizer warm-up; docs/decisions.md)."""
     max_grad_norm: float = 1.0
     """Gradient clipping of actor and critic (paper: clipped)."""
     optimizer: str = "adam"
-    use_clipped_value_loss: bool = True
+    use_clipped_value_loss: bool = False
+    """rsl-rl's clipped value loss zeroes a sample's value gradient once it moved ``clip_param`` (0.2) from the rollout
+    value: with returns of 40-70 the critic then climbs ~0.2-0.5 per iteration and the value loss stayed 30-67 for
+    ~110 iterations (2026-12-15). Off: the plain squared error (Isaac Lab's humanoid_amp normalizes values instead)."""
     schedule: str = "adaptive"
     """KL-adaptive learning rate (paper)."""
     desired_kl: float = 0.01
@@ -183,15 +210,40 @@ class AMPRunnerCfg:
     worlds, 2026-12-16): Pump 0.5 → 0.79 s, 0.25 → 1.31 s, 0.15 → 2.51 s, 0.1 → no fall in 3 s; Push (centred,
     trackable starts) 0.5 → 0.69 s, 0.15 → 1.18 s, 0.1 → 2.22 s, 0.07 → 2.76 s. Pump 0.15 and Push 0.1 are both
     ~0.05 rad on the legs (their ranges differ), like the ≈0.05 of public AMP codes (docs/decisions.md)."""
-    noise_std_range: tuple[float, float] = (0.02, 0.3)
-    """Clamp of the learned std (rsl-rl's ``std_range``): the ceiling (2x the initial) keeps the entropy bonus from
-    raising the noise back to where it topples the robot; the floor keeps some exploration."""
+    init_noise_std_range_fraction: float | None = 0.02
+    """If set: the initial std of each joint is this fraction of the joint's range (upper - lower) [rad], divided by
+    the gait's action range of that joint (``init_noise_std`` is then unused); a std in the anchors' units (MimicKit,
+    ProtoMotions, Isaac Lab: 0.05 of the half range). None: ``init_noise_std`` action units for every joint.
+    docs/decisions.md, "The initial std in radians", has the table per joint and the measurements."""
+    noise_std_range: tuple[float, float] = (0.01, 3.0)
+    """Clamp of the learned std in action units (rsl-rl's ``std_range``, one range for every action). rsl-rl clamps in
+    ``forward``, so a std that reaches a bound gets no gradient there and stays: the range sits well outside the
+    per-joint initial values (0.06-0.9 action units at ``init_noise_std_range_fraction`` 0.02); before 2026-12-18
+    (scalar std 0.15 / 0.1) it was (0.02, 0.3) / (0.02, 0.2), 2x the initial."""
+    normalizer_warmup: bool = True
+    """Fit the actor's and critic's observation normalizers on one rollout of the initial policy before the first
+    rollout that trains (a fresh run only). Without it (rsl-rl's order) iteration 0's update runs on identity
+    normalizers: KL 2-15, and the mean action jumps 0.6-1.3 sigma when they are first fitted."""
     obs_normalization: bool = True
     """Empirical observation normalization in actor and critic (folded into the ONNX export)."""
     policy_obs_groups: tuple[str, ...] = ("policy",)
     """Env observation groups fed to the actor."""
     critic_obs_groups: tuple[str, ...] = ("critic",)
     """Env observation groups fed to the critic (privileged)."""
+
+
+def initial_action_std(cfg: AMPRunnerCfg, action_scale) -> list[float]:
+    """The actor's initial std per action (action units, ``t1.CONTROLLED_JOINTS`` order) for ``action_scale``
+    [rad per unit action] (the gait config's ``actions.action_scale``)."""
+    scale = [float(v) for v in action_scale]
+    if cfg.init_noise_std_range_fraction is None:
+        return [float(cfg.init_noise_std)] * len(scale)
+    from newton_skate.robot import t1
+
+    ranges = [t1.joint(name).upper - t1.joint(name).lower for name in t1.CONTROLLED_JOINTS]
+    if len(ranges) != len(scale):
+        raise ValueError(f"action_scale has {len(scale)} entries, the robot {len(ranges)} controlled joints")
+    return [cfg.init_noise_std_range_fraction * r / s for r, s in zip(ranges, scale, strict=True)]
 
 
 def pump_glide_runner_cfg(task: SkateTaskCfg | None = None) -> AMPRunnerCfg:
@@ -211,8 +263,7 @@ def push_glide_runner_cfg(task: SkateTaskCfg | None = None) -> AMPRunnerCfg:
 
         task = push_glide_cfg()
     _check_gait(task, "push")
-    return AMPRunnerCfg(experiment_name="t1_push_glide", amp=AMPCfg.from_task(task.amp), init_noise_std=0.1,
-                        noise_std_range=(0.02, 0.2))
+    return AMPRunnerCfg(experiment_name="t1_push_glide", amp=AMPCfg.from_task(task.amp), init_noise_std=0.1)
 
 
 def _check_gait(task: SkateTaskCfg, gait: str) -> None:
@@ -224,8 +275,14 @@ RUNNER_CFGS = {"pump": pump_glide_runner_cfg, "push": push_glide_runner_cfg}
 """Gait name (as in ``newton_skate.tasks.GAITS``) -> learner config factory."""
 
 
-def build_train_cfg(cfg: AMPRunnerCfg) -> dict[str, Any]:
-    """Build the rsl-rl 5.5 ``train_cfg`` dict for ``OnPolicyRunner(env, train_cfg, log_dir, device)``."""
+def build_train_cfg(cfg: AMPRunnerCfg, action_scale=None) -> dict[str, Any]:
+    """Build the rsl-rl 5.5 ``train_cfg`` dict for ``OnPolicyRunner(env, train_cfg, log_dir, device)``; with the gait's
+    ``action_scale`` and ``init_noise_std_range_fraction`` set, also the per-action initial std
+    (``init_std_per_action``, read by ``SkateRunner``; without ``action_scale``, e.g. a runner that only loads a
+    trained policy, the scalar ``init_noise_std``). ``normalizer_warmup_steps``: read by ``SkateRunner.learn``."""
+    per_action = None
+    if cfg.init_noise_std_range_fraction is not None and action_scale is not None:
+        per_action = initial_action_std(cfg, action_scale)
     model_common = {"class_name": "MLPModel", "activation": cfg.activation, "obs_normalization": cfg.obs_normalization}
     return {
         "num_steps_per_env": cfg.num_steps_per_env,
@@ -236,13 +293,15 @@ def build_train_cfg(cfg: AMPRunnerCfg) -> dict[str, Any]:
         "logger": cfg.logger,
         "check_for_nan": True,
         "torch_compile_mode": cfg.torch_compile_mode,
+        "init_std_per_action": per_action,
+        "normalizer_warmup_steps": cfg.num_steps_per_env if cfg.normalizer_warmup else 0,
         "obs_groups": {"actor": list(cfg.policy_obs_groups), "critic": list(cfg.critic_obs_groups)},
         "actor": {
             **model_common,
             "hidden_dims": list(cfg.actor_hidden_dims),
             "distribution_cfg": {
                 "class_name": "GaussianDistribution",
-                "init_std": cfg.init_noise_std,
+                "init_std": cfg.init_noise_std if per_action is None else sum(per_action) / len(per_action),
                 "std_range": list(cfg.noise_std_range),
                 "std_type": "scalar",
             },

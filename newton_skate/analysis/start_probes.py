@@ -121,17 +121,19 @@ def _open_loop_seconds(env, seconds: float) -> np.ndarray:
     return _first_episode_seconds(env, int(round(seconds / env.dt)), feed_forward)
 
 
-def probe_noise(gait: str, *, action_std: float, num_envs: int = 32, seconds: float = 3.0, seed: int = 0,
-                cfg=None) -> StartProbe:
-    """Training resets under Gaussian exploration noise of ``action_std`` (module docstring)."""
+def probe_noise(gait: str, *, action_std, num_envs: int = 32, seconds: float = 3.0, seed: int = 0,
+                cfg=None, label: str | None = None) -> StartProbe:
+    """Training resets under Gaussian exploration noise of ``action_std`` (a scalar or one value per action, in
+    action units; module docstring)."""
     env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=0.8, cfg=cfg)
     generator = torch.Generator().manual_seed(seed)
     steps = int(round(seconds / env.dt))
+    std = torch.as_tensor(action_std, dtype=torch.float32)
     up = _first_episode_seconds(
-        env, steps, lambda k: action_std * torch.randn(num_envs, env.num_actions, generator=generator))
+        env, steps, lambda k: std * torch.randn(num_envs, env.num_actions, generator=generator))
     env.close()
-    return StartProbe(gait, f"noise_{action_std:g}", num_envs, seconds, float(np.mean(up < seconds - 1e-6)),
-                      float(up.mean()))
+    label = label or (f"noise_{float(action_std):g}" if std.ndim == 0 else "noise_per_joint")
+    return StartProbe(gait, label, num_envs, seconds, float(np.mean(up < seconds - 1e-6)), float(up.mean()))
 
 
 def open_loop_survival(gait: str, *, num_envs: int = 512, seconds: float = 3.0, seed: int = 0, cfg=None,
@@ -199,9 +201,24 @@ def mark_start_windows(gait: str, *, num_envs: int = 512, passes: int = 2, secon
     return report
 
 
+def _probe_std(gait: str, args) -> float | list[float]:
+    """The noise probe's std: ``--action-std``, else ``--std-fraction`` of each joint's range, else the actor's."""
+    import dataclasses as dc
+
+    from newton_skate.amp.runner_cfg import RUNNER_CFGS, initial_action_std
+    from newton_skate.tasks import GAITS
+
+    if args.action_std is not None:
+        return args.action_std
+    learner = RUNNER_CFGS[gait]()
+    if args.std_fraction is not None:
+        learner = dc.replace(learner, init_noise_std_range_fraction=args.std_fraction)
+    std = initial_action_std(learner, GAITS[gait]().actions.action_scale)
+    return std[0] if learner.init_noise_std_range_fraction is None else std
+
+
 def main(argv: list[str] | None = None) -> None:
     """Print the three probes of one or both gaits, one line each."""
-    from newton_skate.amp.runner_cfg import RUNNER_CFGS
 
     parser = argparse.ArgumentParser(prog="python -m newton_skate.analysis.start_probes",
                                      description=__doc__.split("\n")[0])
@@ -210,6 +227,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--probe", choices=("zero_action", "open_loop", "noise"), nargs="+",
                         default=["zero_action", "open_loop", "noise"])
     parser.add_argument("--action-std", type=float, default=None, help="noise probe std (default: the actor's initial)")
+    parser.add_argument("--std-fraction", type=float, default=None,
+                        help="noise probe std per joint as this fraction of the joint's range [rad] "
+                             "(AMPRunnerCfg.init_noise_std_range_fraction)")
     parser.add_argument("--mark-start-windows", action="store_true",
                         help="run the physics pass instead and write the trackable start windows into the gaits' "
                              "datasets (~5 min per 512 worlds on one CPU core)")
@@ -230,8 +250,7 @@ def main(argv: list[str] | None = None) -> None:
             elif name == "open_loop":
                 result = probe_open_loop(gait, num_envs=args.num_envs)
             else:
-                std = args.action_std if args.action_std is not None else RUNNER_CFGS[gait]().init_noise_std
-                result = probe_noise(gait, action_std=std, num_envs=args.num_envs)
+                result = probe_noise(gait, action_std=_probe_std(gait, args), num_envs=args.num_envs)
             print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}"
                            for k, v in dataclasses.asdict(result).items()), flush=True)
 

@@ -198,7 +198,7 @@ def build_run(args: TrainArgs):
         env_cfg, num_envs=num_envs, wheel_model=args.wheel_model, device=device, seed=args.seed + rank, motion=dataset
     )
     contract = policy_contract(env)
-    train_cfg = build_train_cfg(learner)
+    train_cfg = build_train_cfg(learner, env_cfg.actions.action_scale)
     if rank == 0:
         log_dir.mkdir(parents=True, exist_ok=True)
         resolved = {

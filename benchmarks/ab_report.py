@@ -1,0 +1,120 @@
+"""Report of a side-by-side A/B (``benchmarks/gpu_ab.sh``): one row per arm, curves per gait.
+
+    python -m benchmarks.ab_report benchmarks/results/<stamp>_ab
+
+Reads ``<dir>/<arm>/iterations.jsonl`` (+ ``arm.txt``: the spec) and writes ``<dir>/ab_summary.csv`` and
+``<dir>/ab_curves.png``; prints a Markdown table. Per arm: iterations, env steps, the settled window (iterations
+15-24, past the episode-length fill) and the last 10 iterations of episode length, move-phase forward speed, speed
+ratio and tracking, forward distance per episode, value loss, KL and the style reward: a standing robot lives long
+but reads ~0 in the motion columns, so episode length is never read alone.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.learning_smoke import SIGNALS, rows_from_iterations, window_means
+
+SETTLE, WINDOW = 15, 10
+
+
+def load_arms(folder: Path) -> dict[str, dict]:
+    """Arm name -> {"spec", "gait", "rows"} for every arm folder with an ``iterations.jsonl``."""
+    from newton_skate.relay.handover import read_iterations
+    from newton_skate.sim.config import SimConfig
+
+    control_dt = SimConfig(num_worlds=1).control_dt
+    arms = {}
+    for arm_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
+        rows = rows_from_iterations(read_iterations(arm_dir), control_dt)
+        spec_file = arm_dir / "arm.txt"
+        spec = spec_file.read_text().strip() if spec_file.is_file() else arm_dir.name
+        gait = spec.split(":")[1] if ":" in spec else "?"
+        arms[arm_dir.name] = {"spec": spec, "gait": gait, "rows": rows}
+    return arms
+
+
+def summary_rows(arms: dict[str, dict]) -> list[dict]:
+    out = []
+    for name, arm in arms.items():
+        rows = arm["rows"]
+        row = {"arm": name, "gait": arm["gait"], "spec": arm["spec"], "iterations": len(rows),
+               "env_steps": rows[-1]["env_steps"] if rows else 0}
+        if len(rows) >= SETTLE + WINDOW:
+            for label, means in (("settled", window_means(rows, SETTLE, SETTLE + WINDOW)),
+                                 ("last", window_means(rows, -WINDOW, None))):
+                row.update({f"{label}_{k}": v for k, v in means.items()})
+        out.append(row)
+    return out
+
+
+def markdown(rows: list[dict]) -> str:
+    keys = ("episode_length_s", "move_forward_speed", "move_speed_ratio", "move_tracking",
+            "episode_forward_distance", "value_loss", "kl_last", "style_reward_per_step")
+    head = "| arm | gait | it | " + " | ".join(f"{k} (15-24 → last 10)" for k in keys) + " |"
+    lines = [head, "|" + "---|" * (3 + len(keys))]
+    for row in rows:
+        cells = [f"{row.get('settled_' + k, float('nan')):.3g} → {row.get('last_' + k, float('nan')):.3g}"
+                 for k in keys]
+        lines.append(f"| {row['arm']} | {row['gait']} | {row['iterations']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_figure(arms: dict[str, dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    gaits = sorted({arm["gait"] for arm in arms.values()})
+    panels = (("episode_length_s", "episode length [s]"), ("move_forward_speed", "move-phase v_x [m/s]"),
+              ("move_tracking", "move-phase tracking phi"), ("value_loss", "value loss"),
+              ("style_reward_per_step", "r_amp per step"))
+    fig, axes = plt.subplots(len(panels), len(gaits), figsize=(6 * len(gaits), 11), squeeze=False, sharex="col")
+    for col, gait in enumerate(gaits):
+        for name, arm in arms.items():
+            if arm["gait"] != gait:
+                continue
+            rows = arm["rows"]
+            its = np.array([r["iteration"] for r in rows])
+            for i, (key, label) in enumerate(panels):
+                values = np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=float)
+                axes[i, col].plot(its, values, label=name)
+                axes[i, col].set_ylabel(label)
+        axes[0, col].set_title(gait)
+        axes[0, col].legend(fontsize=8)
+        axes[-1, col].set_xlabel("iteration")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1 or argv[0] in ("-h", "--help"):
+        print(__doc__.split("\n\n")[1] if argv and argv[0] in ("-h", "--help") else
+              "usage: python -m benchmarks.ab_report DIR", file=sys.stderr if len(argv) != 1 else sys.stdout)
+        raise SystemExit(0 if argv and argv[0] in ("-h", "--help") else 2)
+    folder = Path(argv[0])
+    arms = load_arms(folder)
+    if not arms:
+        raise SystemExit(f"error: {folder} holds no arm folders with iterations.jsonl")
+    rows = summary_rows(arms)
+    fields = list(dict.fromkeys(k for row in rows for k in row))
+    with open(folder / "ab_summary.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    write_figure(arms, folder / "ab_curves.png")
+    print(markdown(rows))
+
+
+if __name__ == "__main__":
+    main()
+
+
+__all__ = ["SIGNALS", "load_arms", "main", "summary_rows"]

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Side-by-side A/B of training settings on one GPU: one train.py process per arm, all at once, each with a wall-clock
+# budget; each arm's iterations.jsonl, config.json and log tail come back in $OUT/ab_<arm>.tar as soon as it ends.
+#
+#   bash benchmarks/gpu_ab.sh [--minutes M] [--envs N] [--seed S] [--out DIR] [--cache DIR] [--pack-cache] \
+#        ARM_SPEC [ARM_SPEC ...]
+#   ARM_SPEC = name:gait[:KEY=VALUE[,KEY=VALUE...]]   (train.py --set overrides; no overrides = today's defaults)
+#   e.g.  pump_new:pump  pump_old:pump:env.reset.speed_tolerance=0.05,ppo.learning_rate=1e-3
+#
+# Unpack here with: tar -xf <files_at>/ab_<arm>.tar  (writes benchmarks/results/<stamp>_ab/<arm>/...), then
+# python -m benchmarks.ab_report benchmarks/results/<stamp>_ab.
+set -uo pipefail
+repo="$(cd "$(dirname "$0")/.." && pwd)"; cd "$repo"
+minutes=5; envs=4096; seed=42; out="${OUT:-gpu_out}"; cache=.warp_cache; parts=.warp_cache_parts; pack_cache=0
+arms=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --minutes) minutes="$2"; shift 2 ;;
+    --envs) envs="$2"; shift 2 ;;
+    --seed) seed="$2"; shift 2 ;;
+    --out) out="$2"; shift 2 ;;
+    --cache) cache="$2"; shift 2 ;;
+    --pack-cache) pack_cache=1; shift ;;
+    -*) echo "gpu_ab.sh: unknown option '$1'" >&2; exit 2 ;;
+    *) arms+=("$1"); shift ;;
+  esac
+done
+[ ${#arms[@]} -gt 0 ] || { echo "gpu_ab.sh: give at least one arm name:gait[:KEY=VALUE,...]" >&2; exit 2; }
+[ ${#arms[@]} -le 7 ] || { echo "gpu_ab.sh: at most 7 arms (8 files come back, one per arm)" >&2; exit 2; }
+mkdir -p "$out" "$cache"
+cache="$(cd "$cache" && pwd)"
+export WARP_CACHE_PATH="$cache" PYTHONUNBUFFERED=1
+stamp_dir="benchmarks/results/$(date -u +%Y%m%d_%H%M)_ab"
+t_start=$(date +%s)
+stamp() { echo "[gpu_ab $(date -u +%H:%M:%S) +$(( $(date +%s) - t_start ))s] $*"; }
+if [ -d "$parts" ] && ls "$parts"/warp_cache.tgz.part* > /dev/null 2>&1; then
+  python3 -m newton_skate.relay unpack-cache "$parts" "$cache" || stamp "cache parts unusable, compiling afresh"
+fi
+python3 -c "import torch, warp, newton, rsl_rl; print('[gpu_ab] torch', torch.__version__, 'warp', warp.__version__, \
+torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'cpu')" || { stamp "install check failed"; exit 3; }
+
+run_arm() {
+  local spec="$1" name gait sets=() rundir
+  name="${spec%%:*}"; local rest="${spec#*:}"; gait="${rest%%:*}"
+  if [ "$rest" != "$gait" ]; then
+    IFS=',' read -ra kvs <<< "${rest#*:}"
+    for kv in "${kvs[@]}"; do sets+=(--set "$kv"); done
+  fi
+  rundir="/tmp/ab_runs/$gait/$name"
+  timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --gait "$gait" --num-envs "$envs" --seed "$seed" \
+    --max-iterations 1000000 --max-minutes "$minutes" --save-interval 1000000 --run-name "$name" \
+    --log-root /tmp/ab_runs --overwrite "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
+  local rc=$?
+  local keep="$stamp_dir/$name"; mkdir -p "$keep"
+  tail -n 80 "/tmp/ab_$name.log" > "$keep/train_tail.log"
+  echo "$spec rc=$rc" > "$keep/arm.txt"
+  for f in config.json iterations.jsonl relay_chunk.json; do [ -f "$rundir/$f" ] && cp "$rundir/$f" "$keep/"; done
+  tar -cf "$out/ab_$name.tar.tmp" "$keep" && mv "$out/ab_$name.tar.tmp" "$out/ab_$name.tar"
+  stamp "$name ($gait): rc $rc, $(wc -l < "$rundir/iterations.jsonl" 2>/dev/null || echo 0) iterations"
+}
+stamp "arms: ${arms[*]} ($envs envs each, --max-minutes $minutes)"
+pids=()
+for spec in "${arms[@]}"; do run_arm "$spec" & pids+=($!); sleep 2; done
+for pid in "${pids[@]}"; do wait "$pid"; done
+if [ "$pack_cache" = 1 ]; then
+  used=$(find "$out" -type f | wc -l); free=$(( 8 - used ))
+  [ $free -gt 0 ] && { python3 -m newton_skate.relay pack-cache "$cache" "$out" --max-parts "$free" || stamp "cache not packed"; }
+fi
+python3 -m benchmarks.ab_report "$stamp_dir" || true
+stamp "done"
