@@ -58,25 +58,53 @@ def check_checkpoint_file(path: Path, *, gait: str | None = None, flag: str = "-
     if gait is not None and meta.get("gait") != gait:
         raise CliError(f"{flag} {path}: checkpoint of the {meta.get('gait')} gait, this run is --gait {gait}")
     if gait is not None and "layout_signature" in meta:
-        import types
-
-        from newton_skate.env.contract import layout_signature
-        from newton_skate.tasks import GAITS
-
-        expected = layout_signature(types.SimpleNamespace(cfg=GAITS[gait]()))  # what the env's contract will say
-        if meta["layout_signature"] != expected:
-            raise CliError(f"{flag} {path}: trained with another observation/action layout "
-                           f"({meta['layout_signature']}, this code: {expected}): history length, observation terms, "
-                           "joints or action scales "
-                           "changed since; retrain, or use the code version it was trained with", exit_code=1)
+        check_layout(meta["layout_signature"], gait=gait, source=f"{flag} {path}")
     return saved
 
 
+def expected_layout(gait: str) -> str:
+    """The ``layout_signature`` this code's ``gait`` config gives an env, computed without building one."""
+    import types
+
+    from newton_skate.env.contract import layout_signature
+    from newton_skate.tasks import GAITS
+
+    return layout_signature(types.SimpleNamespace(cfg=GAITS[gait]()))  # what the env's contract will say
+
+
+def check_layout(signature: str, *, gait: str, source: str) -> None:
+    """Raise ``CliError`` (exit 1) if a saved policy's observation/action layout is not this code's for ``gait``."""
+    expected = expected_layout(gait)
+    if signature != expected:
+        raise CliError(f"{source}: trained with another observation/action layout ({signature}, this code: "
+                       f"{expected}): history length, observation terms, joints or action scales changed since; "
+                       "retrain, or use the code version it was trained with", exit_code=1)
+
+
+def check_relay_folder(path: Path, *, gait: str | None = None, flag: str = "--checkpoint") -> dict:
+    """Read a relay state (``policies/<gait>`` or its ``state.pt``) on the CPU and check it is readable, of
+    ``gait`` and of this code's layout; return it. An env costs 50-120 s to build on a loaded CPU: a stale relay
+    folder is refused before that, in the time of a missing-path refusal."""
+    from newton_skate.checkpoints.relay_state import RelayStateError, read_state
+
+    try:
+        state = read_state(path)
+    except RelayStateError as error:
+        raise CliError(f"{flag} {path}: {first_line(error)}", exit_code=1) from None
+    if gait is not None and state["gait"] != gait:
+        raise CliError(f"{flag} {path}: relay state of the {state['gait']} gait, this run is --gait {gait}")
+    if gait is not None:
+        check_layout(state["layout_signature"], gait=gait, source=f"{flag} {path}")
+    return state
+
+
 def resolve_policy_source(text: str | Path, *, gait: str | None = None, flag: str = "--checkpoint") -> Path:
-    """A policy to load: a relay folder (``policies/<gait>`` holding ``state.pt``) or its ``state.pt`` as given,
-    else a checkpoint file or run folder through ``resolve_checkpoint``."""
+    """A policy to load: a relay folder (``policies/<gait>`` holding ``state.pt``) or its ``state.pt`` as given
+    (read and checked here: readable, gait, layout), else a checkpoint file or run folder through
+    ``resolve_checkpoint``."""
     path = Path(text).expanduser()
     if path.name == "state.pt" and path.is_file() or path.is_dir() and (path / "state.pt").is_file():
+        check_relay_folder(path, gait=gait, flag=flag)
         return path
     if path.is_dir() and not any(path.glob("model_*.pt")):
         raise CliError(f"{flag} {path} is a folder with neither model_<it>.pt checkpoints (a training run) nor "

@@ -134,17 +134,14 @@ def _run(args) -> int:
 def check_compatible(path: Path, gait: str) -> int:
     """0 if the relay state at ``path`` fits this code's ``gait`` config (gait, observation/action layout), else 3
     with a one-line reason (no env is built: the layout signature needs only the config)."""
-    import types
-
+    from newton_skate.checkpoints.files import expected_layout
     from newton_skate.checkpoints.relay_state import read_state
-    from newton_skate.env.contract import layout_signature
-    from newton_skate.tasks import GAITS
 
     state = read_state(path)
     if state["gait"] != gait:
         print(f"incompatible: {path} holds gait {state['gait']!r}, not {gait!r}")
         return 3
-    current = layout_signature(types.SimpleNamespace(cfg=GAITS[gait]()))
+    current = expected_layout(gait)
     if state["layout_signature"] != current:
         print(f"incompatible: {path} has observation/action layout {state['layout_signature']}, this code's {gait} "
               f"config has {current} (history length, terms, joints or action scales changed)")

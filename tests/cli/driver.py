@@ -19,6 +19,7 @@ import traceback
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO_ROOT))  # the checkout beside these tests, not another one pip installed editable
 HEAVY_MODULES = ("newton_skate.env.skate_env", "newton_skate.sim.simulator", "newton_skate.amp.runner",
                  "newton_skate.eval.newton_engine", "rsl_rl.runners")
 """Imported only when an environment, simulator or runner is about to be built."""

@@ -32,6 +32,19 @@ def _checkpoint(path: Path, gait: str) -> Path:
     return path
 
 
+def _relay_state(folder: Path, gait: str, layout: str = "0123456789abcdef") -> Path:
+    """A relay folder whose ``state.pt`` has every key a relay state must have, of another observation/action
+    layout than this code's (a relay trained before the layout changed, like the 2026-12-15 Push relay)."""
+    from newton_skate.checkpoints.relay_state import FORMAT, REQUIRED_KEYS
+
+    folder.mkdir(parents=True, exist_ok=True)
+    state = dict.fromkeys(REQUIRED_KEYS, {}) | {"format": FORMAT, "gait": gait, "wheel_model": "slices:9",
+                                                "layout_signature": layout, "iteration": 1, "sim_step_counter": 24,
+                                                "learning_rate": 1e-4}
+    torch.save(state, folder / "state.pt")
+    return folder
+
+
 def _clip(path: Path, *, rename: dict[str, str] | None = None, drop: tuple[str, ...] = ()) -> Path:
     """A 2 s GMR-format clip (.npz) cut from the committed Pump dataset, with joints renamed or dropped."""
     with np.load(MOTION_DIR / "pump_glide.npz") as data:
@@ -65,6 +78,8 @@ def inputs(tmp_path_factory) -> dict[str, Path]:
         "root": root, "corrupt": corrupt, "truncated": truncated, "push_run": push_run, "empty": empty,
         "used_logs": root / "used_logs", "bad_usd": bad_usd,
         "missing": root / "no_such_model.pt",
+        "stale_relay": _relay_state(root / "policies" / "pump", "pump"),
+        "push_relay": _relay_state(root / "other" / "push", "push"),
         "wrong_joint": _clip(root / "wrong_joint.npz", rename={"Waist": "Waist_Yaw"}),
         "missing_joint": _clip(root / "missing_joint.npz", drop=("Waist",)),
         "built": root / "built" / "pump_glide.npz",
@@ -83,6 +98,10 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
         "train unknown slice count": ("train.py", [*train, "--wheel-model", "slices:7"], "slices:7"),
         "train unknown wheel model": ("train.py", [*train, "--wheel-model", "wobble"], "unknown wheel model 'wobble'"),
         "train missing resume": ("train.py", [*train, "--resume", str(p["missing"])], "does not exist"),
+        "train stale relay resume": ("train.py", [*train, "--resume", str(p["stale_relay"])],
+                                     "trained with another observation/action layout (0123456789abcdef"),
+        "train other-gait relay resume": ("train.py", [*train, "--resume", str(p["push_relay"])],
+                                          "relay state of the push gait"),
         "train corrupt resume": ("train.py", [*train, "--resume", str(p["corrupt"])], "truncated or corrupt"),
         "train other-gait run folder": ("train.py", [*train, "--resume", str(p["push_run"])], "push gait"),
         "train other-gait motion file": ("train.py", [*train, "--motion-file", str(p["push_dataset"])],
@@ -104,6 +123,10 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
                                                 "neither model_<it>.pt"),
         "evaluate other-gait run folder": ("evaluate.py", [*evaluate, "--checkpoint", str(p["push_run"])],
                                            "model_10.pt: checkpoint of the push gait"),
+        "evaluate missing checkpoint": ("evaluate.py", [*evaluate, "--checkpoint", str(p["missing"])],
+                                        "does not exist"),
+        "evaluate stale relay folder": ("evaluate.py", [*evaluate, "--checkpoint", str(p["stale_relay"])],
+                                        "trained with another observation/action layout"),
         "evaluate zero trials": ("evaluate.py", [*evaluate, "--trials", "0"], "--trials must be a positive integer"),
         "evaluate unknown protocol": ("evaluate.py", [*evaluate, "--protocols", "pump-swep"], "pump-swep"),
         "evaluate mistyped flag": ("evaluate.py", [*evaluate, "--trails", "2"], "(did you mean --trials?)"),
@@ -254,3 +277,15 @@ def test_evaluate_help_lists_the_protocols(results):
     for name in ("pump-sweep", "pump-long-horizon", "push-velocity", "push-support", "robustness"):
         assert name in flat
     assert "(default: None)" not in flat
+
+
+@pytest.mark.parametrize(("stale", "missing"), [("train stale relay resume", "train missing resume"),
+                                                ("evaluate stale relay folder", "evaluate missing checkpoint")])
+def test_a_stale_relay_folder_is_refused_as_fast_as_a_missing_path(stale, missing, results):
+    """A relay folder of another observation/action layout is refused from its stored layout hash against the one
+    the gait config gives, before an env is built (that took 50-117 s on a loaded CPU), so in about the time of a
+    missing path. Both cases run in the same interpreter, after torch and Warp are imported."""
+    assert results[stale]["code"] == 1 and results[missing]["code"] == 2
+    assert results[stale]["heavy_imports"] == []
+    assert results[stale]["seconds"] <= results[missing]["seconds"] + 2.0, (results[stale]["seconds"],
+                                                                             results[missing]["seconds"])
