@@ -163,10 +163,10 @@ def test_relay_plot_cli_errors_name_the_missing_file(tmp_path, capsys):
 
 
 def test_relay_plot_cli_on_the_committed_relays(tmp_path, capsys):
-    """policies/{pump,push} (2026-12-15, all rows noted) with their logs under benchmarks/results/."""
-    for gait in ("pump", "push"):
-        out = tmp_path / f"relay_{gait}.png"
-        assert relay_main(["plot", str(REPO / "policies" / gait), "--out", str(out)]) == 0
+    """policies/pump and policies_stale/push (2026-12-15, all rows noted) with their logs under benchmarks/results/."""
+    for folder in (REPO / "policies" / "pump", REPO / "policies_stale" / "push"):
+        out = tmp_path / f"relay_{folder.name}.png"
+        assert relay_main(["plot", str(folder), "--out", str(out)]) == 0
         assert str(out) in capsys.readouterr().out
         _png_size(out)
     drawn = plot_relay(REPO / "policies" / "pump", tmp_path / "pump.png")
