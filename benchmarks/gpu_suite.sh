@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The GPU evidence in one command on the lent machine (docs/gpu.md), results flat in $OUT (or ./gpu_out):
+# The GPU evidence in one command on the lent machine (docs/dev/gpu.md), results flat in $OUT (or ./gpu_out):
 #   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ~8 min on one H100, first compile included
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each

@@ -42,3 +42,28 @@ def test_every_file_the_quickstart_writes_is_ignored_by_git():
     ignored = subprocess.run(["git", "check-ignore", "--no-index", *outputs], cwd=ROOT, capture_output=True,
                              text=True).stdout.split()
     assert sorted(ignored) == sorted(outputs), f"not ignored: {sorted(set(outputs) - set(ignored))}"
+
+
+def test_the_docs_table_lists_every_user_page_and_notes_live_in_docs_dev():
+    """docs/ holds user pages, each listed in the README; working notes (per-issue, GPU sessions) go to docs/dev/."""
+    pages = sorted(p.name for p in (ROOT / "docs").glob("*.md"))
+    assert pages, "docs/ holds no pages"
+    section = README.split("### Documentation", 1)[1].split("\n## ", 1)[0]
+    assert [p for p in pages if f"(docs/{p})" not in section] == []
+    assert [p for p in pages if p.startswith(("notes", "gpu"))] == [], "working notes belong in docs/dev/"
+    linked = re.findall(r"\(docs/([^)#]+)\)", section)
+    assert [p for p in linked if not (ROOT / "docs" / p).is_file()] == []
+
+
+def test_every_docs_path_named_in_the_repository_exists():
+    """A page moved (to docs/dev/) leaves no stale `docs/<page>.md` behind in code, tests, docs or scripts."""
+    tracked = subprocess.run(["git", "ls-files", "*.py", "*.md", "*.sh", "*.toml"], cwd=ROOT, capture_output=True,
+                             text=True).stdout.split()
+    missing = set()
+    for name in tracked:
+        if name.startswith("benchmarks/results/") or not (ROOT / name).is_file():
+            continue  # results are records of their day
+        for path in re.findall(r"\bdocs/[\w/.-]+\.md\b", (ROOT / name).read_text(errors="replace")):
+            if not (ROOT / path).is_file() and "<" not in path:
+                missing.add(f"{name}: {path}")
+    assert sorted(missing) == []
