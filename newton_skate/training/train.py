@@ -26,7 +26,7 @@ import torch
 import warp as wp
 
 from newton_skate import REPO_ROOT
-from newton_skate.cli import CliError, MissingInputError, check_positive, first_line
+from newton_skate.cli import CliError, MissingInputError, check_positive, first_line, library_output_hidden
 from newton_skate.cli import resolve_device as resolve_device_flag
 from newton_skate.robot.skate import WheelModel
 from newton_skate.training.train_args import CPU_DEFAULT_ENVS, CPU_DEFAULT_ITERATIONS, GPU_DEFAULT_ENVS, TrainArgs
@@ -191,12 +191,26 @@ def build_run(args: TrainArgs):
             "world_size": world_size,
         }
         (log_dir / "config.json").write_text(json.dumps(resolved, indent=2, default=str))
-    runner = ResumableRunner(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device,
-                             contract=contract)
+    with library_output_hidden():  # rsl-rl's "Resolved observation sets" and both networks (40 lines)
+        runner = ResumableRunner(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device,
+                                 contract=contract)
+    _hide_code_state_lines(runner.logger)
     runner.alg.set_motion_reference(dataset)
     if args.resume is not None:
         runner.load_checked(args.resume)
     return env, runner, contract, log_dir, learner
+
+
+def _hide_code_state_lines(logger) -> None:
+    """rsl-rl prints "Storing git diff for ... in: ..." when ``learn`` opens its writer: hide it unless --verbose
+    (the diff is still written to ``<run>/git/``; the per-iteration block stays)."""
+    store = logger._store_code_state
+
+    def store_quietly() -> list[str]:
+        with library_output_hidden():
+            return store()
+
+    logger._store_code_state = store_quietly
 
 
 def run_train(args: TrainArgs) -> Path:

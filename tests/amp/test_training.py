@@ -89,9 +89,15 @@ def test_two_iterations_checkpoint_resume_and_export(tmp_path, gait):
 
 
 @pytest.mark.slow
-def test_time_budget_stops_training_and_other_gait_checkpoint_is_refused(tmp_path):
+def test_time_budget_stops_training_and_other_gait_checkpoint_is_refused(tmp_path, capsys):
     # a budget spent after the first iteration: training stops there (not at 50), saves and exports as usual
     log_dir = run_train(tiny_args(tmp_path, "pump", max_iterations=50, max_minutes=1e-6))
+    # quiet as every command is (docs/cli.md): our status lines and rsl-rl's iteration block, no library chatter
+    out = capsys.readouterr().out
+    assert "[newton-skate] training pump glide" in out and "[newton-skate] exported" in out
+    assert "Learning iteration" in out
+    for noise in ("Resolved observation sets", "Actor Model", "Critic Model", "Storing git diff"):
+        assert noise not in out, noise
     assert sorted(p.name for p in log_dir.glob("model_*.pt")) == ["model_0.pt"]
     assert (log_dir / "exported" / "policy.onnx").is_file()
     with pytest.raises(CheckpointMismatchError, match="checkpoint is for gait 'pump', this run trains 'push'"):
