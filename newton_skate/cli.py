@@ -294,6 +294,10 @@ def parse_error_message(event, *, flags: Sequence[str] = ()) -> str | None:
         words = given or event.tokens
         close = [m for word in given for m in difflib.get_close_matches(word, flags, n=1, cutoff=0.6)]
         guess = f" (did you mean {' '.join(close)}?)" if close else ""
+        files = [t for t in event.tokens if not t.startswith("-") and Path(t).suffix]
+        path_flags = [f for f in flags if f.endswith("path")]
+        if not given and files and path_flags:  # `usd inspect missing.usda`: a file is passed with its flag
+            guess = f" (pass a file with {path_flags[0]}: {path_flags[0]} {files[0]})"
         return f"unrecognized {what}{'s' if len(words) > 1 else ''} {' '.join(words)}{guess}; {help_hint}"
     if isinstance(event, _errors.MissingArgs):
         names = [a.arg.display_name() for a in event.missing_arguments]

@@ -7,7 +7,7 @@ from pathlib import Path
 import tyro
 
 from newton_skate import USD_DIR
-from newton_skate.cli import VERBOSE_HELP, CliError, run_main
+from newton_skate.cli import VERBOSE_HELP, CliError, one_line_parse_errors, run_main
 
 
 def author(out_dir: Path = USD_DIR) -> None:
@@ -28,10 +28,12 @@ def inspect(path: Path = USD_DIR / "t1_skate.usda", variant: str | None = None, 
         variant: Wheel-model variant to select (``slices:9``, ``slices_9``, ``sphere``, ``barrel``, ``mesh``).
         load: Also import into Newton and print the model counts.
     """
-    from newton_skate.usd.inspect import AssetError, inspect_asset
+    from newton_skate.usd.inspect import AssetError, UnknownVariantError, inspect_asset
 
     try:
         report = inspect_asset(path, variant, load=load)
+    except UnknownVariantError as error:  # a bad wheel model is a bad argument (docs/cli.md: exit 2)
+        raise CliError(str(error)) from None
     except AssetError as error:
         raise CliError(str(error), exit_code=1) from None
     print(report.format())
@@ -39,9 +41,10 @@ def inspect(path: Path = USD_DIR / "t1_skate.usda", variant: str | None = None, 
 
 def main(argv: list[str] | None = None) -> None:
     """Dispatch the subcommands."""
-    tyro.extras.subcommand_cli_from_dict({"author": author, "inspect": inspect}, args=argv,
-                                         prog="python -m newton_skate.usd",
-                                         description=f"The T1-on-skates USD asset. {VERBOSE_HELP}")
+    with one_line_parse_errors(flags=("--out-dir", "--path", "--variant", "--load")):  # a bare file: "--path"
+        tyro.extras.subcommand_cli_from_dict({"author": author, "inspect": inspect}, args=argv,
+                                             prog="python -m newton_skate.usd",
+                                             description=f"The T1-on-skates USD asset. {VERBOSE_HELP}")
 
 
 if __name__ == "__main__":

@@ -24,6 +24,21 @@ class AssetError(ValueError):
     """The asset is malformed; the message lists each problem with its prim path."""
 
 
+class UnknownVariantError(AssetError):
+    """The asset has no variant of the requested wheel model (a bad argument, not a bad file)."""
+
+
+def _spelled_like(variant: str, names: list[str]) -> list[str]:
+    """``names`` (``slices_9``) in the user's spelling (``slices:9`` when they typed a colon), slices by count."""
+    spelled = [n.replace("_", ":") if ":" in variant else n for n in names]
+
+    def order(name: str) -> tuple[int, int, str]:
+        count = name[len("slices") + 1:]
+        return (0, int(count), name) if name.startswith("slices") and count.isdigit() else (1, 0, name)
+
+    return sorted(spelled, key=order)
+
+
 @dataclass
 class BodyInfo:
     """One rigid body as authored."""
@@ -132,9 +147,13 @@ def inspect_asset(path: Path | str, variant: str | None = None, *, load: bool = 
         vset = root.GetVariantSets().GetVariantSet(VARIANT_SET)
         variants = list(vset.GetVariantNames())
         if variant is not None:
-            wanted = WheelModel.parse(variant).variant_name if ":" in variant else variant
+            try:
+                wanted = WheelModel.parse(variant).variant_name if ":" in variant else variant
+            except ValueError:
+                wanted = None
             if wanted not in variants:
-                raise AssetError(f"{root.GetPath()}: unknown variant {variant!r} of {VARIANT_SET} (have {variants})")
+                raise UnknownVariantError(f"{root.GetPath()}: unknown variant {variant!r} of {VARIANT_SET} (have "
+                                          f"{', '.join(_spelled_like(variant, variants))})")
             vset.SetVariantSelection(wanted)
         selected = vset.GetVariantSelection()
     elif variant is not None:

@@ -153,6 +153,10 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
         "analysis plot extension": ("newton_skate.analysis", ["wheel", "--plot", f"{out}/wheel.jpg"],
                                     "ending in .png"),
         "usd missing asset": ("newton_skate.usd", ["inspect", "--path", f"{out}/t1.usda"], "file not found"),
+        "usd unknown slice count": ("newton_skate.usd", ["inspect", "--variant", "slices:7"],
+                                    "unknown variant 'slices:7' of wheelModel (have slices:1, slices:3, slices:9,"),
+        "usd asset without --path": ("newton_skate.usd", ["inspect", f"{out}/t1.usda"],
+                                     f"pass a file with --path: --path {out}/t1.usda"),
         "usd unreadable layer": ("newton_skate.usd", ["inspect", "--path", str(p["bad_usd"])],
                                  "bad.usda:3:3: Expected ) at 'bad'"),
         "demo non-integer worlds": ("newton_skate.sim", ["demo", "--worlds", "two"], "--worlds 'two': expected an"),
@@ -289,3 +293,10 @@ def test_a_stale_relay_folder_is_refused_as_fast_as_a_missing_path(stale, missin
     assert results[stale]["heavy_imports"] == []
     assert results[stale]["seconds"] <= results[missing]["seconds"] + 2.0, (results[stale]["seconds"],
                                                                              results[missing]["seconds"])
+
+
+def test_a_bad_wheel_model_for_usd_inspect_is_a_bad_argument(results):
+    """docs/cli.md: exit 2 for a bad argument (an unknown wheel model), 1 for a bad file."""
+    assert results["usd unknown slice count"]["code"] == 2
+    assert results["usd asset without --path"]["code"] == 2
+    assert results["usd missing asset"]["code"] == 1 and results["usd unreadable layer"]["code"] == 1
