@@ -1,7 +1,7 @@
 """``python -m newton_skate.relay handover|show|evaluate|plot|pack-cache|unpack-cache`` (the training relay's commands).
 
     python -m newton_skate.relay handover --run logs/pump/<run> --out policies/pump [--gpu-minutes X]
-    python -m newton_skate.relay show policies/pump
+    python -m newton_skate.relay show policies/pump [--json]
     python -m newton_skate.relay evaluate policies/pump --time-scale 0.05 --trials 2
     python -m newton_skate.relay plot policies/pump [--out docs/figures/relay_pump.png]   # learning curves
     python -m newton_skate.relay pack-cache .warp_cache $OUT
@@ -33,8 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     h.add_argument("--with-optimizer", action="store_true", help="also write optimizer.pt (~12 MB more)")
     h.add_argument("--no-eval", action="store_true", help="skip the evaluation (state, ONNX and row only)")
     h.add_argument("--force", action="store_true", help="replace a relay of another lineage in --out")
-    s = sub.add_parser("show", help="print a relay folder's state and progress.csv")
+    s = sub.add_parser("show", help="print a relay folder's state and one row per hand-over")
     s.add_argument("path", type=Path)
+    s.add_argument("--json", action="store_true", help="one JSON document: the state and every progress.csv column")
     e = sub.add_parser("evaluate", help="run the hand-over evaluation on a relay folder or checkpoint")
     e.add_argument("path", type=Path, nargs="?", help="relay folder, state.pt or model_<it>.pt; omit: untrained")
     e.add_argument("--gait", choices=("pump", "push"))
@@ -81,14 +82,10 @@ def _run(args) -> int:
                  device=args.device, trials=args.trials, time_scale=args.time_scale,
                  with_optimizer=args.with_optimizer, force=args.force, evaluate=not args.no_eval)
     elif args.command == "show":
-        from newton_skate.checkpoints.relay_state import read_state
+        from newton_skate.relay.show import format_json, format_table, relay_summary
 
-        state = read_state(args.path)
-        summary = {k: state[k] for k in ("gait", "wheel_model", "iteration", "sim_step_counter", "learning_rate")}
-        print(json.dumps(summary | {"relay": state["relay"]}, indent=2))
-        progress = (args.path if args.path.is_dir() else args.path.parent) / "progress.csv"
-        if progress.is_file():
-            print(progress.read_text(), end="")
+        summary = relay_summary(args.path)
+        print(format_json(summary) if args.json else format_table(args.path, summary))
     elif args.command == "evaluate":
         from newton_skate.relay.evaluation import handover_evaluation
 

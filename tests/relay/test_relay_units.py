@@ -143,3 +143,25 @@ def test_check_tells_whether_this_code_can_resume_a_state(tmp_path, capsys):
     assert relay_main(["check", str(tmp_path / "old"), "--gait", "pump"]) == 3
     assert "action scales changed" in capsys.readouterr().out
     assert relay_main(["check", str(tmp_path / "none"), "--gait", "pump"]) == 2
+
+
+def test_show_prints_a_short_table_and_json_for_scripts(capsys):
+    """`relay show`: a few lines and one row per hand-over for a person; --json one strict JSON document."""
+    import json
+
+    folder = Path(__file__).resolve().parents[2] / "policies_stale" / "push"  # a fixed record: 3 hand-overs
+    rows = list(csv.DictReader((folder / "progress.csv").open()))
+    assert relay_main(["show", str(folder)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f"{folder}: push relay ") and "423" in lines[1]
+    header = next(i for i, line in enumerate(lines) if line.startswith("#  date (UTC)"))
+    assert "survival (0.10/0.30/0.50)" in lines[header] and "e_v m/s" in lines[header]
+    table = lines[header + 1:header + 1 + len(rows)]
+    assert [line.split()[0] for line in table] == [row["hand_over"] for row in rows]
+    assert "41.6M" in table[-1]  # env steps in millions
+    assert max(len(line) for line in lines) <= 120 and "," not in "".join(table)  # no CSV rows
+    assert relay_main(["show", str(folder), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)  # strict: NaN cells are null
+    assert summary["state"]["gait"] == "push" and summary["state"]["iteration"] == 423
+    assert len(summary["progress"]) == len(rows) and set(summary["progress"][0]) == set(rows[0])
+    assert summary["progress"][-1]["total_env_steps"] == int(rows[-1]["total_env_steps"])
