@@ -67,3 +67,14 @@ def test_every_docs_path_named_in_the_repository_exists():
             if not (ROOT / path).is_file() and "<" not in path:
                 missing.add(f"{name}: {path}")
     assert sorted(missing) == []
+
+
+def test_setup_is_two_commands_and_the_constrained_install_is_offered():
+    section = README.split("## Set-up", 1)[1].split("\n## ", 1)[0]
+    blocks = [b.split("```", 1)[0] for b in section.split("```bash")[1:]]
+    assert [line.strip() for line in blocks[0].splitlines() if line.strip()] == ["pip install -e .", "pytest"]
+    constrained = [line for block in blocks for line in block.splitlines()
+                   if line.startswith("pip install -e . -c .ci/constraints.txt")]
+    assert constrained, "the reproducible (constrained) install is not offered"
+    assert (ROOT / ".ci" / "constraints.txt").is_file()
+    assert "PIP_CONSTRAINT" in (ROOT / ".ci" / "run").read_text()  # what the README calls what CI tests
