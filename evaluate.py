@@ -16,11 +16,12 @@ from newton_skate.cli import VERBOSE_HELP, dataclass_flags, one_line_parse_error
 
 def main(argv: list[str]) -> None:
     """Parse the command line, validate it (before anything is built) and evaluate."""
-    from newton_skate.eval.evaluation import EvalArgs, run_evaluation
+    from newton_skate.eval.evaluation import EVAL_EXAMPLES, EvalArgs, run_evaluation
 
     with one_line_parse_errors(flags=dataclass_flags(EvalArgs)):  # a mistyped flag gets a "did you mean"
         args = tyro.cli(EvalArgs, args=argv, prog="python evaluate.py", config=(tyro.conf.AvoidSubcommands,),
-                        description=f"Evaluate one gait's policy with the paper's protocols. {VERBOSE_HELP}")
+                        description=f"Evaluate one gait's policy with the paper's protocols. {VERBOSE_HELP}\n\n"
+                                    f"{EVAL_EXAMPLES}")
     run_evaluation(args)
 
 

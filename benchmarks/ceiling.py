@@ -253,7 +253,7 @@ def run_ceiling(args: CeilingArgs) -> tuple[list[BenchmarkRow], Path]:
 def main(argv: list[str] | None = None) -> None:
     """Parse flags, measure, print the table."""
     wp.config.log_level = logging.WARNING
-    rows, csv_path = run_ceiling(tyro.cli(CeilingArgs, args=argv))
+    rows, csv_path = run_ceiling(tyro.cli(CeilingArgs, args=argv, prog="python -m benchmarks.ceiling"))
     print(format_rows(rows))
     print(f"\nCSV: {csv_path}")
 

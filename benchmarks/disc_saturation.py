@@ -245,4 +245,4 @@ if __name__ == "__main__":
     from newton_skate.cli import configure_output
 
     configure_output(verbose=False)
-    main(tyro.cli(Args))
+    main(tyro.cli(Args, prog="python -m benchmarks.disc_saturation"))

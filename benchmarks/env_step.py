@@ -56,7 +56,7 @@ def run_env_step(args: EnvStepArgs) -> tuple[list[BenchmarkRow], Path]:
 def main(argv: list[str] | None = None) -> None:
     """Parse flags, measure, print the summary table."""
     wp.config.log_level = logging.WARNING  # one line per configuration, not one per loaded kernel module
-    args = tyro.cli(EnvStepArgs, args=argv)
+    args = tyro.cli(EnvStepArgs, args=argv, prog="python -m benchmarks.env_step")
     rows, csv_path = run_env_step(args)
     print(format_rows(rows))
     print(f"\nCSV: {csv_path}")

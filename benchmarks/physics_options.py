@@ -167,7 +167,8 @@ def format_table(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> None:
     """Parse flags, run every option set, print the table."""
     wp.config.log_level = logging.WARNING
-    rows, path = run_physics_options(tyro.cli(PhysicsOptionsArgs, args=argv))
+    args = tyro.cli(PhysicsOptionsArgs, args=argv, prog="python -m benchmarks.physics_options")
+    rows, path = run_physics_options(args)
     print()
     print(format_table(rows))
     print(f"\nCSV: {path}")

@@ -190,7 +190,7 @@ def run_soak(args: SoakArgs) -> dict:
 def main(argv: list[str] | None = None) -> None:
     """Parse flags, soak, print the report; exit 1 when a check failed."""
     wp.config.log_level = logging.WARNING
-    report = run_soak(tyro.cli(SoakArgs, args=argv))
+    report = run_soak(tyro.cli(SoakArgs, args=argv, prog="python -m benchmarks.soak"))
     print(f"soak {report['wheel_model']} × {report['worlds']} worlds, {report['steps']}/{report['steps_requested']} "
           f"steps in {report['seconds']:.1f} s ({report['env_steps_per_s']:,.0f} env-steps/s) on {report['device']}")
     print(f"  resets by reason: {report['resets_by_reason']}")

@@ -112,7 +112,7 @@ def profile_step(args: StepProfileArgs) -> dict:
 def main(argv: list[str] | None = None) -> None:
     """Parse flags, profile, print one line per part."""
     wp.config.log_level = logging.WARNING
-    result = profile_step(tyro.cli(StepProfileArgs, args=argv))
+    result = profile_step(tyro.cli(StepProfileArgs, args=argv, prog="python -m benchmarks.step_profile"))
     print(f"{result['wheel_model']} × {result['worlds']} on {result['device']}: "
           f"{result['unsynchronized_step_ms']:.2f} ms per step ({result['env_steps_per_s']:,.0f} env-steps/s); "
           + ", ".join(f"{k}: {v:.2f} ms" for k, v in result["step_ms"].items()))

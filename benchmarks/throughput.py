@@ -206,7 +206,7 @@ def _skipped(wheel_model: str, num_worlds: int, tag: str, status: str, options: 
 def main(argv: list[str] | None = None) -> None:
     """Parse flags, run the sweep, print the summary and the verdict."""
     wp.config.log_level = logging.WARNING  # one line per configuration, not one per loaded kernel module
-    args = tyro.cli(ThroughputArgs, args=argv)
+    args = tyro.cli(ThroughputArgs, args=argv, prog="python -m benchmarks.throughput")
     rows, csv_path, png_path = run_throughput(args)
     print(format_rows(rows))
     print()

@@ -115,7 +115,7 @@ def plot(runs: dict[str, list[dict[str, float]]], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """Parse every log, write CSVs and the figure, print the start → end summary."""
-    args = tyro.cli(CurveArgs, args=argv)
+    args = tyro.cli(CurveArgs, args=argv, prog="python -m benchmarks.train_curves")
     args.out_dir.mkdir(parents=True, exist_ok=True)
     runs = {}
     for log in args.logs:

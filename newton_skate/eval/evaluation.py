@@ -41,6 +41,13 @@ PROTOCOLS_HELP = "Protocols to run, of this gait: " + "; ".join(
 """``--protocols`` help: the choices, per gait (another gait's protocol is refused)."""
 DEFAULT_ENGINES = {"pump": "newton", "push": "mujoco"}
 """Push Glide's velocity table is the paper's MuJoCo test (Sec. V)."""
+EVAL_EXAMPLES = """\
+examples:
+  python evaluate.py --gait pump                                          # untrained, CPU smoke size
+  python evaluate.py --gait pump --checkpoint policies/pump               # the shipped relay policy
+  python evaluate.py --gait push --checkpoint logs/push/<run> --engine newton   # a run's latest, Newton only
+  python evaluate.py --gait pump --checkpoint logs/pump/<run>/model_<it>.pt --protocols pump-sweep --full"""
+"""Shown by ``evaluate.py --help`` (as ``TRAIN_EXAMPLES`` by ``train.py --help``)."""
 
 
 @dataclass(kw_only=True)

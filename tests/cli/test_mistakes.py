@@ -177,6 +177,11 @@ HELP_CASES: dict[str, tuple[str, list[str], str]] = {
         "newton_skate.sim", "newton_skate.motion", "newton_skate.analysis", "newton_skate.usd", "newton_skate.eval")},
 }
 """Help of every command: usage shows how it is run (not an absolute path to __main__.py)."""
+BENCHMARKS = sorted(p.stem for p in (REPO_ROOT / "benchmarks").glob("*.py") if "tyro.cli(" in p.read_text())
+BENCHMARK_HELP_CASES: dict[str, tuple[str, list[str], str]] = {
+    f"benchmarks.{name} help": (f"benchmarks.{name}", ["--help"], f"usage: python -m benchmarks.{name} ")
+    for name in BENCHMARKS}
+"""Help of every benchmark: usage shows the ``python -m`` line, not the module's file path."""
 
 
 def _fill_missing_case(p: dict[str, Path]) -> tuple[str, list[str], str]:
@@ -188,7 +193,8 @@ def _fill_missing_case(p: dict[str, Path]) -> tuple[str, list[str], str]:
 @pytest.fixture(scope="module")
 def results(inputs, tmp_path_factory) -> dict[str, dict]:
     """Run every case once (one interpreter) and return the driver's results by case name."""
-    cases = {**_cases(inputs), **HELP_CASES, "motion build fill-missing": _fill_missing_case(inputs)}
+    cases = {**_cases(inputs), **HELP_CASES, **BENCHMARK_HELP_CASES,
+             "motion build fill-missing": _fill_missing_case(inputs)}
     spec = tmp_path_factory.mktemp("cases") / "cases.json"
     spec.write_text(json.dumps([{"run": run, "args": args} for run, args, _ in cases.values()]))
     done = subprocess.run([sys.executable, str(DRIVER), str(spec)], capture_output=True, text=True, cwd=REPO_ROOT,
@@ -222,6 +228,15 @@ def test_help_shows_how_to_run_the_command(name, results):
     assert expected in result["stdout"], result["stdout"][:300]
     assert "--verbose" in result["stdout"]  # the shared flag is announced in every help text
     assert "__main__.py" not in result["stdout"]
+
+
+@pytest.mark.parametrize("name", sorted(BENCHMARK_HELP_CASES))
+def test_benchmark_help_shows_how_to_run_it(name, results):
+    _, _, expected = BENCHMARK_HELP_CASES[name]
+    result = results[name]
+    assert result["code"] == 0 and result["traceback"] is None, result
+    assert result["stdout"].startswith(expected), result["stdout"][:200]
+    assert str(REPO_ROOT) not in result["stdout"].splitlines()[0]
 
 
 def test_help_texts_cover_the_options_that_had_none(results):
@@ -281,6 +296,7 @@ def test_evaluate_help_lists_the_protocols(results):
     for name in ("pump-sweep", "pump-long-horizon", "push-velocity", "push-support", "robustness"):
         assert name in flat
     assert "(default: None)" not in flat
+    assert "examples:" in flat and flat.count("python evaluate.py --gait") >= 3  # as train.py's help
 
 
 @pytest.mark.parametrize(("stale", "missing"), [("train stale relay resume", "train missing resume"),
