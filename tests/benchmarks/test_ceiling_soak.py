@@ -13,6 +13,7 @@ from benchmarks.soak import LEARNER_INPUTS, SoakArgs, SoakChecks, run_soak
 from benchmarks.throughput import ThroughputArgs, parse_variant, run_throughput
 
 
+@pytest.mark.slow  # 19 s on 2 cores at load 3 (2026-12-18): the MuJoCo Warp humanoid model's build
 def test_bare_physics_and_humanoid_rows(tmp_path):
     args = CeilingArgs(device="cpu", wheel_models=("sphere",), worlds=(2,), env_steps=2, warmup=1, stats_steps=1,
                        out_dir=tmp_path, tag="smoke")

@@ -26,6 +26,7 @@ def test_views_alias_and_follow_the_simulation():
     np.testing.assert_allclose(views.body_q[:, 0, :3].numpy(), views.root_pos_w.numpy(), atol=1e-6)
 
 
+@pytest.mark.slow  # 25 s on 2 cores at load 3 (2026-12-18): Newton's collision pipeline for the barrel
 def test_barrel_uses_newton_contacts_and_mujoco_would_flatten_it():
     params = SkateParams()
     sim = SkateSimulator(SimConfig(num_worlds=1, device="cpu", wheel_model="barrel"))
