@@ -41,11 +41,11 @@ def test_shipped_policy_fits_this_code(folder, capsys):
     assert (folder / "policy.onnx").stat().st_size > 0
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("folder", SHIPPED, ids=IDS)
 def test_shipped_policy_evaluates(folder, tmp_path):
     """``evaluate.py --gait <gait> --checkpoint policies/<gait>`` (the gait's default engines, MuJoCo sim2sim for
-    Push) at smoke size, its first protocol: writes finite metrics for every engine."""
+    Push) at smoke size, its first protocol: writes finite metrics for every engine (6 s for pump on 2 loaded
+    cores: not slow)."""
     gait = read_state(folder)["gait"]
     protocol = GAIT_PROTOCOLS[gait][0]
     out = run_evaluation(EvalArgs(gait=gait, checkpoint=str(folder), protocols=(protocol,), out_root=tmp_path,
