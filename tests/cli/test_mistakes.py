@@ -32,6 +32,19 @@ def _checkpoint(path: Path, gait: str) -> Path:
     return path
 
 
+def _relay_state(folder: Path, gait: str, layout: str = "0123456789abcdef") -> Path:
+    """A relay folder whose ``state.pt`` has every key a relay state must have, of another observation/action
+    layout than this code's (a relay trained before the layout changed, like the 2026-12-15 Push relay)."""
+    from newton_skate.checkpoints.relay_state import FORMAT, REQUIRED_KEYS
+
+    folder.mkdir(parents=True, exist_ok=True)
+    state = dict.fromkeys(REQUIRED_KEYS, {}) | {"format": FORMAT, "gait": gait, "wheel_model": "slices:9",
+                                                "layout_signature": layout, "iteration": 1, "sim_step_counter": 24,
+                                                "learning_rate": 1e-4}
+    torch.save(state, folder / "state.pt")
+    return folder
+
+
 def _clip(path: Path, *, rename: dict[str, str] | None = None, drop: tuple[str, ...] = ()) -> Path:
     """A 2 s GMR-format clip (.npz) cut from the committed Pump dataset, with joints renamed or dropped."""
     with np.load(MOTION_DIR / "pump_glide.npz") as data:
@@ -65,6 +78,8 @@ def inputs(tmp_path_factory) -> dict[str, Path]:
         "root": root, "corrupt": corrupt, "truncated": truncated, "push_run": push_run, "empty": empty,
         "used_logs": root / "used_logs", "bad_usd": bad_usd,
         "missing": root / "no_such_model.pt",
+        "stale_relay": _relay_state(root / "policies" / "pump", "pump"),
+        "push_relay": _relay_state(root / "other" / "push", "push"),
         "wrong_joint": _clip(root / "wrong_joint.npz", rename={"Waist": "Waist_Yaw"}),
         "missing_joint": _clip(root / "missing_joint.npz", drop=("Waist",)),
         "built": root / "built" / "pump_glide.npz",
@@ -83,6 +98,10 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
         "train unknown slice count": ("train.py", [*train, "--wheel-model", "slices:7"], "slices:7"),
         "train unknown wheel model": ("train.py", [*train, "--wheel-model", "wobble"], "unknown wheel model 'wobble'"),
         "train missing resume": ("train.py", [*train, "--resume", str(p["missing"])], "does not exist"),
+        "train stale relay resume": ("train.py", [*train, "--resume", str(p["stale_relay"])],
+                                     "trained with another observation/action layout (0123456789abcdef"),
+        "train other-gait relay resume": ("train.py", [*train, "--resume", str(p["push_relay"])],
+                                          "relay state of the push gait"),
         "train corrupt resume": ("train.py", [*train, "--resume", str(p["corrupt"])], "truncated or corrupt"),
         "train other-gait run folder": ("train.py", [*train, "--resume", str(p["push_run"])], "push gait"),
         "train other-gait motion file": ("train.py", [*train, "--motion-file", str(p["push_dataset"])],
@@ -104,6 +123,10 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
                                                 "neither model_<it>.pt"),
         "evaluate other-gait run folder": ("evaluate.py", [*evaluate, "--checkpoint", str(p["push_run"])],
                                            "model_10.pt: checkpoint of the push gait"),
+        "evaluate missing checkpoint": ("evaluate.py", [*evaluate, "--checkpoint", str(p["missing"])],
+                                        "does not exist"),
+        "evaluate stale relay folder": ("evaluate.py", [*evaluate, "--checkpoint", str(p["stale_relay"])],
+                                        "trained with another observation/action layout"),
         "evaluate zero trials": ("evaluate.py", [*evaluate, "--trials", "0"], "--trials must be a positive integer"),
         "evaluate unknown protocol": ("evaluate.py", [*evaluate, "--protocols", "pump-swep"], "pump-swep"),
         "evaluate mistyped flag": ("evaluate.py", [*evaluate, "--trails", "2"], "(did you mean --trials?)"),
@@ -130,6 +153,10 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
         "analysis plot extension": ("newton_skate.analysis", ["wheel", "--plot", f"{out}/wheel.jpg"],
                                     "ending in .png"),
         "usd missing asset": ("newton_skate.usd", ["inspect", "--path", f"{out}/t1.usda"], "file not found"),
+        "usd unknown slice count": ("newton_skate.usd", ["inspect", "--variant", "slices:7"],
+                                    "unknown variant 'slices:7' of wheelModel (have slices:1, slices:3, slices:9,"),
+        "usd asset without --path": ("newton_skate.usd", ["inspect", f"{out}/t1.usda"],
+                                     f"pass a file with --path: --path {out}/t1.usda"),
         "usd unreadable layer": ("newton_skate.usd", ["inspect", "--path", str(p["bad_usd"])],
                                  "bad.usda:3:3: Expected ) at 'bad'"),
         "demo non-integer worlds": ("newton_skate.sim", ["demo", "--worlds", "two"], "--worlds 'two': expected an"),
@@ -150,6 +177,11 @@ HELP_CASES: dict[str, tuple[str, list[str], str]] = {
         "newton_skate.sim", "newton_skate.motion", "newton_skate.analysis", "newton_skate.usd", "newton_skate.eval")},
 }
 """Help of every command: usage shows how it is run (not an absolute path to __main__.py)."""
+BENCHMARKS = sorted(p.stem for p in (REPO_ROOT / "benchmarks").glob("*.py") if "tyro.cli(" in p.read_text())
+BENCHMARK_HELP_CASES: dict[str, tuple[str, list[str], str]] = {
+    f"benchmarks.{name} help": (f"benchmarks.{name}", ["--help"], f"usage: python -m benchmarks.{name} ")
+    for name in BENCHMARKS}
+"""Help of every benchmark: usage shows the ``python -m`` line, not the module's file path."""
 
 
 def _fill_missing_case(p: dict[str, Path]) -> tuple[str, list[str], str]:
@@ -161,7 +193,8 @@ def _fill_missing_case(p: dict[str, Path]) -> tuple[str, list[str], str]:
 @pytest.fixture(scope="module")
 def results(inputs, tmp_path_factory) -> dict[str, dict]:
     """Run every case once (one interpreter) and return the driver's results by case name."""
-    cases = {**_cases(inputs), **HELP_CASES, "motion build fill-missing": _fill_missing_case(inputs)}
+    cases = {**_cases(inputs), **HELP_CASES, **BENCHMARK_HELP_CASES,
+             "motion build fill-missing": _fill_missing_case(inputs)}
     spec = tmp_path_factory.mktemp("cases") / "cases.json"
     spec.write_text(json.dumps([{"run": run, "args": args} for run, args, _ in cases.values()]))
     done = subprocess.run([sys.executable, str(DRIVER), str(spec)], capture_output=True, text=True, cwd=REPO_ROOT,
@@ -195,6 +228,15 @@ def test_help_shows_how_to_run_the_command(name, results):
     assert expected in result["stdout"], result["stdout"][:300]
     assert "--verbose" in result["stdout"]  # the shared flag is announced in every help text
     assert "__main__.py" not in result["stdout"]
+
+
+@pytest.mark.parametrize("name", sorted(BENCHMARK_HELP_CASES))
+def test_benchmark_help_shows_how_to_run_it(name, results):
+    _, _, expected = BENCHMARK_HELP_CASES[name]
+    result = results[name]
+    assert result["code"] == 0 and result["traceback"] is None, result
+    assert result["stdout"].startswith(expected), result["stdout"][:200]
+    assert str(REPO_ROOT) not in result["stdout"].splitlines()[0]
 
 
 def test_help_texts_cover_the_options_that_had_none(results):
@@ -254,3 +296,23 @@ def test_evaluate_help_lists_the_protocols(results):
     for name in ("pump-sweep", "pump-long-horizon", "push-velocity", "push-support", "robustness"):
         assert name in flat
     assert "(default: None)" not in flat
+    assert "examples:" in flat and flat.count("python evaluate.py --gait") >= 3  # as train.py's help
+
+
+@pytest.mark.parametrize(("stale", "missing"), [("train stale relay resume", "train missing resume"),
+                                                ("evaluate stale relay folder", "evaluate missing checkpoint")])
+def test_a_stale_relay_folder_is_refused_as_fast_as_a_missing_path(stale, missing, results):
+    """A relay folder of another observation/action layout is refused from its stored layout hash against the one
+    the gait config gives, before an env is built (that took 50-117 s on a loaded CPU), so in about the time of a
+    missing path. Both cases run in the same interpreter, after torch and Warp are imported."""
+    assert results[stale]["code"] == 1 and results[missing]["code"] == 2
+    assert results[stale]["heavy_imports"] == []
+    assert results[stale]["seconds"] <= results[missing]["seconds"] + 2.0, (results[stale]["seconds"],
+                                                                             results[missing]["seconds"])
+
+
+def test_a_bad_wheel_model_for_usd_inspect_is_a_bad_argument(results):
+    """docs/cli.md: exit 2 for a bad argument (an unknown wheel model), 1 for a bad file."""
+    assert results["usd unknown slice count"]["code"] == 2
+    assert results["usd asset without --path"]["code"] == 2
+    assert results["usd missing asset"]["code"] == 1 and results["usd unreadable layer"]["code"] == 1
