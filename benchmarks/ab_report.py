@@ -32,7 +32,8 @@ def load_arms(folder: Path) -> dict[str, dict]:
     for arm_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
         rows = rows_from_iterations(read_iterations(arm_dir), control_dt)
         spec_file = arm_dir / "arm.txt"
-        spec = spec_file.read_text().strip() if spec_file.is_file() else arm_dir.name
+        text = spec_file.read_text().strip() if spec_file.is_file() else arm_dir.name
+        spec = text.split()[0]  # "name:gait[:KEY=VALUE,...] rc=N"
         gait = spec.split(":")[1] if ":" in spec else "?"
         arms[arm_dir.name] = {"spec": spec, "gait": gait, "rows": rows}
     return arms

@@ -185,6 +185,19 @@ def _example_series(traces: Traces, row: int) -> dict:
     }
 
 
+MOVING_SPEED_FRACTION = 0.5
+"""A command is *moved at* when the mean filtered forward speed over its window reaches this fraction of it (the
+"it skates" milestone's bar): a standing robot completes Pump trials and keeps e_v = v_cmd below the paper's Push
+errors, so completion and e_v are never read without it."""
+
+
+def is_moving(mean_speed: float | None, command: float) -> bool:
+    """True if ``mean_speed`` [m/s] reaches ``MOVING_SPEED_FRACTION`` of a forward ``command`` > 0."""
+    if mean_speed is None or not np.isfinite(mean_speed) or command <= 0.0:
+        return False
+    return bool(mean_speed >= MOVING_SPEED_FRACTION * command)
+
+
 def _velocity_protocol(engine: Engine, plan: TrialPlan, speeds: tuple[float, ...], trials: int,
                        window_start: float, options: ProtocolOptions) -> dict:
     traces = engine.run(plan)
@@ -194,6 +207,7 @@ def _velocity_protocol(engine: Engine, plan: TrialPlan, speeds: tuple[float, ...
         rows = np.arange(k * trials, (k + 1) * trials)
         stats = _group_stats(traces, rows, window)
         stats["command"] = float(speed)
+        stats["moving"] = is_moving(stats["speed"]["mean"], float(speed))
         # a representative trial: the longest-surviving one of this command
         best = rows[int(np.argmax(traces.alive[rows].sum(axis=1)))]
         stats["example"] = _example_series(traces, best)
@@ -207,6 +221,8 @@ def _velocity_protocol(engine: Engine, plan: TrialPlan, speeds: tuple[float, ...
         "dt": traces.dt,
         "trials_per_command": trials,
         "per_command": per_command,
+        "moving_commands": int(sum(c["moving"] for c in per_command.values())),
+        "not_moving": not any(c["moving"] for c in per_command.values()),
     }
 
 

@@ -99,6 +99,19 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     return lines + [""]
 
 
+def _moves(stats: dict) -> str:
+    """The ``moving`` flag of one command (eval/protocols.py ``is_moving``): a standing policy reads "no"."""
+    return "–" if "moving" not in stats else ("yes" if stats["moving"] else "**no**")
+
+
+def _not_moving_note(runs) -> list[str]:
+    stood = [engine for engine, m in runs if m.get("not_moving")]
+    if not stood:
+        return []
+    return [f"**The policy does not move** ({', '.join(stood)}): at no command does its mean forward speed reach "
+            "half of the command, so completion and e_v here are those of a robot standing still.", ""]
+
+
 def _sweep_section(results: dict) -> list[str]:
     runs = _engines_with(results, "pump-sweep")
     if not runs:
@@ -108,18 +121,20 @@ def _sweep_section(results: dict) -> list[str]:
            f"{m0['stabilise_s']:.1f} s at zero, then a constant v_x; {_trials(m0['trials_per_command'])} per command, "
            f"horizon {m0['horizon_s']:.1f} s. Errors over the moving part (after {m0['window_start_s']:.1f} s); "
            "foot separation = lateral left − right foot offset in the yaw frame.", ""]
-    header = ["engine", "v_cmd [m/s]", "completion", "duration [s]", "distance mean / max [m]", "tilt RMS [rad] (°)",
+    header = ["engine", "v_cmd [m/s]", "completion", "duration [s]", "speed [m/s]", "moves",
+              "distance mean / max [m]", "tilt RMS [rad] (°)",
               "e_v [m/s]", "e_ω [rad/s]", "foot sep. period [s]", "foot sep. amplitude [m]",
               f"fell before the window (of {m0['trials_per_command']})"]
     rows = []
     for engine, m in runs:
         for key, c in m["per_command"].items():
             rows.append([engine, key, _f(c["completion_rate"], 2), _f(c["duration"]["mean"], 1),
+                         _pm(c["speed"]), _moves(c),
                          f"{_f(c['travel_distance']['mean'], 2)} / {_f(c['travel_distance']['max'], 2)}",
                          _tilt(c), _f(c["e_v"]), _f(c["e_omega"]),
                          _f(c["foot_separation"]["period"]["mean"], 2),
                          _f(c["foot_separation"]["amplitude"]["mean"], 3), _fell(c)])
-    return out + _table(header, rows) + _fell_note(runs)
+    return out + _not_moving_note(runs) + _table(header, rows) + _fell_note(runs)
 
 
 def _push_velocity_section(results: dict) -> list[str]:
@@ -131,12 +146,12 @@ def _push_velocity_section(results: dict) -> list[str]:
            f"Paper's table layout. {_trials(m0['trials_per_command'])} per command, {m0['horizon_s']:.1f} s each; "
            f"statistics from {m0['window_start_s']:.1f} s (8 s after command onset) to the end, on the filtered "
            "forward speed v^f = 0.9 v^f + 0.1 v^yaw.", ""]
-    header = ["engine", "v_cmd [m/s]", "actual speed [m/s]", "e_v [m/s]", "e_ω [rad/s]", "survival time [s]",
-              "completion", f"fell before the window (of {m0['trials_per_command']})"]
-    rows = [[engine, key, _pm(c["speed"]), _f(c["e_v"]), _f(c["e_omega"]), _pm(c["duration"], 2),
-             _f(c["completion_rate"], 2), _fell(c)]
+    header = ["engine", "v_cmd [m/s]", "actual speed [m/s]", "moves", "distance [m]", "e_v [m/s]", "e_ω [rad/s]",
+              "survival time [s]", "completion", f"fell before the window (of {m0['trials_per_command']})"]
+    rows = [[engine, key, _pm(c["speed"]), _moves(c), _pm(c["travel_distance"], 2), _f(c["e_v"]), _f(c["e_omega"]),
+             _pm(c["duration"], 2), _f(c["completion_rate"], 2), _fell(c)]
             for engine, m in runs for key, c in m["per_command"].items()]
-    return out + _table(header, rows) + _fell_note(runs)
+    return out + _not_moving_note(runs) + _table(header, rows) + _fell_note(runs)
 
 
 def _long_horizon_section(results: dict) -> list[str]:

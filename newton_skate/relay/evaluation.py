@@ -3,10 +3,14 @@
 - Pump Glide (``pump``): v_cmd = 0.10, 0.30, 0.50 m/s, 16 trials each by default; 3 s at zero, then the command,
   20 s horizon (the paper's sweep protocol, ``eval/protocols.py: pump-sweep``); per command the completion rate
   (trials that reach 20 s), tilt RMS [rad] and e_v = mean |v - v_cmd| of the filtered forward speed over the
-  moving part (after the 3 s hold).
+  moving part (after the 3 s hold), beside the mean forward speed reached and the distance travelled.
 - Push Glide (``push``): v_cmd = 0.1, 0.3, 0.5 m/s, same trials and horizon; survival (trials that reach 20 s) and
   e_v over the paper's stable window (8 s after the command onset, 11-20 s), tilt RMS as well. The paper's Push
   table is a MuJoCo test; the hand-over runs Newton only (fast); ``evaluate.py --gait push`` is the full one.
+
+Every command is flagged ``moving`` when the mean speed reaches half of it (``eval/protocols.py: is_moving``), and
+the whole evaluation ``not_moving`` when none is: a standing robot scores Pump completion ~1 and a Push e_v below
+the paper's, so a hand-over row is never read by completion and e_v alone.
 
 48 worlds x 1000 control steps; ``time_scale`` < 1 shortens every duration (CPU tests). The reductions are
 ``eval/protocols.py``'s, so the numbers equal those of the full evaluation's rows for the same commands.
@@ -62,9 +66,12 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
             "tilt_rms_rad": math.radians(stats["tilt_rms_deg"]),
             "e_v": stats["e_v"],
             "mean_survival_s": stats["duration"]["mean"],
+            "mean_speed": stats["speed"]["mean"],
+            "travel_distance_m": stats["travel_distance"]["mean"],
+            "moving": stats["moving"],
         }
     return {"per_command": per_command, "trials": trials, "time_scale": time_scale, "horizon_s": plan.duration,
-            "wall_s": time.perf_counter() - start, "engine": engine}
+            "not_moving": result["not_moving"], "wall_s": time.perf_counter() - start, "engine": engine}
 
 
 def evaluation_columns(gait: str, evaluation: dict) -> dict[str, float]:
@@ -75,6 +82,11 @@ def evaluation_columns(gait: str, evaluation: dict) -> dict[str, float]:
         row[f"eval_{first}_{key}"] = stats["completion_rate"]
         row[f"eval_tilt_rms_rad_{key}"] = stats["tilt_rms_rad"]
         row[f"eval_e_v_{key}"] = stats["e_v"]
+        row[f"eval_speed_{key}"] = stats["mean_speed"] if stats["mean_speed"] is not None else math.nan
+        row[f"eval_distance_m_{key}"] = stats["travel_distance_m"]
+    # a standing robot completes Pump trials and has e_v = v_cmd: the flag says whether it moved at all
+    row["eval_moving_commands"] = sum(bool(stats["moving"]) for stats in evaluation["per_command"].values())
+    row["eval_not_moving"] = int(evaluation["not_moving"])
     row["eval_trials"] = evaluation["trials"]
     row["eval_time_scale"] = evaluation["time_scale"]
     row["eval_wall_s"] = evaluation["wall_s"]

@@ -1,0 +1,32 @@
+"""A policy that does not move is flagged by the hand-over evaluation (completion and e_v alone would pass it)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from newton_skate.eval.protocols import is_moving
+from newton_skate.relay.evaluation import evaluation_columns, handover_evaluation
+
+
+def test_moving_means_half_the_command_or_more():
+    assert is_moving(0.16, 0.3) and not is_moving(0.14, 0.3)
+    assert not is_moving(None, 0.3) and not is_moving(math.nan, 0.3) and not is_moving(0.5, 0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gait", ["pump", "push"])
+def test_a_zero_action_policy_is_flagged_as_not_moving(gait):
+    from newton_skate.eval.newton_engine import NewtonEngine
+
+    engine = NewtonEngine(gait, checkpoint=None, device="cpu", record_dir=None, progress=False)
+    engine.policy = lambda obs: torch.zeros(obs["policy"].shape[0], 21)  # the PD targets sit at the action centre
+    evaluation = handover_evaluation(gait, None, trials=2, time_scale=0.3, engine=engine)
+    assert evaluation["not_moving"]
+    per_command = evaluation["per_command"]
+    assert all(not c["moving"] for c in per_command.values())
+    assert all(abs(c["mean_speed"]) < 0.05 for c in per_command.values())
+    row = evaluation_columns(gait, evaluation)
+    assert row["eval_not_moving"] == 1 and row["eval_moving_commands"] == 0
+    assert "eval_speed_0.30" in row and "eval_distance_m_0.30" in row
