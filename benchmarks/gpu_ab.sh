@@ -4,8 +4,8 @@
 #
 #   bash benchmarks/gpu_ab.sh [--minutes M] [--envs N] [--seed S] [--out DIR] [--cache DIR] [--pack-cache] \
 #        ARM_SPEC [ARM_SPEC ...]
-#   ARM_SPEC = name:gait[:KEY=VALUE[,KEY=VALUE...]]   (train.py --set overrides; no overrides = today's defaults)
-#   e.g.  pump_new:pump  pump_old:pump:env.reset.speed_tolerance=0.05,ppo.learning_rate=1e-3
+#   ARM_SPEC = name:gait[:KEY=VALUE[;KEY=VALUE...]]   (train.py --set overrides, ";"-separated; none = the defaults)
+#   e.g.  pump_new:pump  'pump_old:pump:env.reset.speed_tolerance=0.05;ppo.learning_rate=1e-3'
 #
 # Unpack here with: tar -xf <files_at>/ab_<arm>.tar  (writes benchmarks/results/<stamp>_ab/<arm>/...), then
 # python -m benchmarks.ab_report benchmarks/results/<stamp>_ab.
@@ -43,7 +43,7 @@ run_arm() {
   local spec="$1" name gait sets=() rundir
   name="${spec%%:*}"; local rest="${spec#*:}"; gait="${rest%%:*}"
   if [ "$rest" != "$gait" ]; then
-    IFS=',' read -ra kvs <<< "${rest#*:}"
+    IFS=';' read -ra kvs <<< "${rest#*:}"
     for kv in "${kvs[@]}"; do sets+=(--set "$kv"); done
   fi
   rundir="/tmp/ab_runs/$gait/$name"
