@@ -18,7 +18,8 @@
 #     --seed S           training seed, 42
 #     --fresh            start new relays even where policies/<gait> holds one (a state this code cannot resume,
 #                        e.g. after an action-scale change, starts a new relay anyway, with a warning)
-#     -- ARGS            everything after -- goes to train.py (e.g. -- --mixed-precision)
+#     -- ARGS            everything after -- goes to train.py (e.g. -- --mixed-precision, -- --set ppo.learning_rate=3e-4;
+#                        a resumed chunk re-applies the --set list stored in the relay state by itself)
 # Unpack here with: tar -xf <files_at>/relay_pump.tar  (repo root: writes policies/pump/ and logs/relay/...).
 set -uo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"; cd "$repo"
