@@ -80,6 +80,8 @@ class Args:
     """Relative lead of the trained run's last-window episode length over the frozen run's that reads as learning."""
     baseline: bool = False
     """Also run the untrained-baseline noise probe (32 worlds, 3 s) per gait."""
+    report_only: bool = False
+    """Train nothing: re-read ``<out-dir>/<gait>_{trained,frozen}.csv`` and rewrite the summary and the figure."""
     out_dir: Path = REPO_ROOT / "benchmarks" / "results" / "learning_smoke"
     train_args: tuple[str, ...] = field(default_factory=tuple)
     """Extra train.py arguments for both runs (e.g. ``--set ppo.learning_rate=3e-4``)."""
@@ -108,11 +110,18 @@ def window_means(rows: list[dict], start: int, stop: int | None) -> dict[str, fl
     return means
 
 
+MIN_WINDOW = 5
+"""A run shorter than ``settle + 2 * window`` is judged on windows of half what is left after ``settle``, down to
+this many iterations."""
+
+
 def summary(rows: list[dict], *, settle: int, window: int) -> dict:
-    """The settled window (from ``settle``) and the last ``window`` iterations of one run."""
-    if len(rows) < settle + 2 * window:
+    """The settled window (from ``settle``) and the last ``window`` iterations of one run (shorter windows for a
+    short run, see ``MIN_WINDOW``)."""
+    window = min(window, (len(rows) - settle) // 2)
+    if window < MIN_WINDOW:
         return {"iterations": len(rows), "too_short": True}
-    return {"iterations": len(rows), "env_steps": rows[-1]["env_steps"],
+    return {"iterations": len(rows), "env_steps": rows[-1]["env_steps"], "window": window,
             "settled": window_means(rows, settle, settle + window), "last": window_means(rows, -window, None)}
 
 
@@ -174,23 +183,33 @@ def main(args: Args) -> None:
     args.out_dir.mkdir(parents=True, exist_ok=True)
     log_root = args.out_dir / "runs"
     results, summaries, baselines = {}, {}, {}
+    previous = {}
+    if args.report_only and (args.out_dir / "summary.json").is_file():
+        previous = json.loads((args.out_dir / "summary.json").read_text())
     for gait in args.gaits:
-        processes = {arm: train(gait, args, log_root, arm) for arm in ("trained", "frozen")}
-        for arm, process in processes.items():
-            if process.wait() != 0:
-                raise SystemExit(f"[learning_smoke] the {gait} {arm} run failed (exit {process.returncode})")
+        arms = ("trained", "frozen")
+        if not args.report_only:
+            processes = {arm: train(gait, args, log_root, arm) for arm in arms}
+            for arm, process in processes.items():
+                if process.wait() != 0:
+                    raise SystemExit(f"[learning_smoke] the {gait} {arm} run failed (exit {process.returncode})")
         control_dt = _control_dt()
         results[gait], summaries[gait] = {}, {}
-        for arm in processes:
-            rows = rows_from_iterations(read_iterations(log_root / gait / f"smoke_{gait}_{arm}"), control_dt)
-            with open(args.out_dir / f"{gait}_{arm}.csv", "w", newline="") as file:
-                writer = csv.DictWriter(file, fieldnames=list(COLUMNS))
-                writer.writeheader()
-                writer.writerows(rows)
+        for arm in arms:
+            if args.report_only:
+                rows = read_csv_rows(args.out_dir / f"{gait}_{arm}.csv")
+            else:
+                rows = rows_from_iterations(read_iterations(log_root / gait / f"smoke_{gait}_{arm}"), control_dt)
+                with open(args.out_dir / f"{gait}_{arm}.csv", "w", newline="") as file:
+                    writer = csv.DictWriter(file, fieldnames=list(COLUMNS))
+                    writer.writeheader()
+                    writer.writerows(rows)
             results[gait][arm] = rows
             summaries[gait][arm] = summary(rows, settle=args.settle, window=args.window)
         summaries[gait]["verdict"] = verdict(summaries[gait]["trained"], summaries[gait]["frozen"], args.margin)
-        if args.baseline:
+        if "untrained_first_episode_s" in previous.get(gait, {}):
+            baselines[gait] = summaries[gait]["untrained_first_episode_s"] = previous[gait]["untrained_first_episode_s"]
+        if args.baseline and not args.report_only:
             from newton_skate.analysis.start_probes import _probe_std, probe_noise
 
             probe = probe_noise(gait, action_std=_probe_std(gait, _NoStd()), num_envs=32)
@@ -199,6 +218,12 @@ def main(args: Args) -> None:
         print(format_summary(gait, summaries[gait], args), flush=True)
     write_figure(results, args.out_dir / "learning_smoke.png", baselines)
     (args.out_dir / "summary.json").write_text(json.dumps(summaries, indent=1))
+
+
+def read_csv_rows(path: Path) -> list[dict]:
+    """Rows written by ``main`` back as numbers (None where empty)."""
+    with open(path, newline="") as file:
+        return [{k: (None if v in ("", "None") else float(v)) for k, v in row.items()} for row in csv.DictReader(file)]
 
 
 class _NoStd:
@@ -226,8 +251,9 @@ def format_summary(gait: str, result: dict, args: Args) -> str:
         for key, fmt in (("episode_length_s", "{:.2f} s"), ("move_forward_speed", "{:.3f} m/s"),
                          ("move_tracking", "phi {:.3f}"), ("episode_forward_distance", "{:.2f} m")):
             parts.append(f"{key} {fmt.format(s['settled'][key])} -> {fmt.format(s['last'][key])}")
-        lines.append(f"  {arm} ({s['iterations']} it., it. {args.settle}-{args.settle + args.window - 1} -> last "
-                     f"{args.window}): " + "; ".join(parts))
+        window = s["window"]
+        lines.append(f"  {arm} ({s['iterations']} it., it. {args.settle}-{args.settle + window - 1} -> last "
+                     f"{window}): " + "; ".join(parts))
     if "untrained_first_episode_s" in result:
         lines.append(f"  untrained policy, first episode under the initial noise: "
                      f"{result['untrained_first_episode_s']:.2f} s")
