@@ -30,6 +30,8 @@ import numpy as np
 import tyro
 import warp as wp
 
+from benchmarks.common import parse_options
+
 OPTION_SETS = (
     "defaults",
     "solver_iterations=10 ls_iterations=20",
@@ -54,29 +56,6 @@ BOUNDS = {
     "kick_min_wheels": (8, None),
 }
 """Metric → (lower, upper) bound of ``tests/sim/test_physics.py`` (None: unbounded side)."""
-
-
-def parse_options(text: str) -> dict:
-    """``"a=1 b=x"`` → SimConfig keyword arguments (ints, floats, bools, strings); ``defaults`` → {}."""
-    if text.strip() in ("", "defaults"):
-        return {}
-    options = {}
-    for item in text.split():
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"option set {text!r}: {item!r} is not name=value")
-        if value.lower() in ("true", "false"):
-            options[name] = value.lower() == "true"
-            continue
-        for kind in (int, float):
-            try:
-                options[name] = kind(value)
-                break
-            except ValueError:
-                continue
-        else:
-            options[name] = value
-    return options
 
 
 def physics_metrics(options: dict, *, device: str = "cpu") -> dict[str, float]:
