@@ -7,6 +7,9 @@ import enum
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import newton
+import numpy as np
+
 from newton_skate.robot import t1
 from newton_skate.robot.skate import SkateParams, WheelModel, WheelModelKind
 from newton_skate.sim.model import DEFAULT_USD_PATH, GROUND_FRICTION
@@ -61,6 +64,58 @@ def contact_capacity(model: WheelModel, *, wheels_only: bool = False) -> int:
     return int(1.5 * measured) + (0 if wheels_only else FALLEN_ROBOT_CONTACTS)
 
 
+GROUND_PAIR_MAX_CONTACTS = {
+    newton.GeoType.SPHERE: 1,
+    newton.GeoType.ELLIPSOID: 1,
+    newton.GeoType.CAPSULE: 2,
+    newton.GeoType.CYLINDER: 4,
+    newton.GeoType.BOX: 4,
+}
+"""Most contact points MuJoCo Warp's narrowphase writes for one shape–plane pair (``collision_primitive_core``:
+the sphere's centre; the capsule's two ends; the cylinder's two rim points and the two triangle points of its
+lower disc; the box's four lowest corners). Other shape types: 4 (``DEFAULT_GROUND_PAIR_MAX_CONTACTS``)."""
+DEFAULT_GROUND_PAIR_MAX_CONTACTS = 4
+SLICE_MAX_CONTACTS = 2
+"""Contact points of one wheel slice: its two rim points. A slice's triangle points lie half a radius above its
+lowest rim point unless the slice lies flat, and then only the wheel's bottom slice touches: hence
+``LYING_WHEEL_EXTRA_CONTACTS`` per wheel instead of 2 more per slice."""
+LYING_WHEEL_EXTRA_CONTACTS = 2
+ROWS_PER_CONTACT = {"pyramidal": 4, "elliptic": 3}
+"""Constraint rows of one condim-3 contact: 2 (condim - 1) pyramid edges, or normal + 2 friction rows."""
+LIMIT_ROWS = 2 * NUM_BODY_JOINTS
+"""Joint-limit rows reserved per world (both sides of the 23 limited joints; one is active at a time)."""
+
+
+def contact_bound(shape_type: np.ndarray, shape_wheel: np.ndarray, colliding: np.ndarray) -> int:
+    """Most ground contacts one world can produce: ``SLICE_MAX_CONTACTS`` per cylinder wheel slice plus
+    ``LYING_WHEEL_EXTRA_CONTACTS`` per sliced wheel, and ``GROUND_PAIR_MAX_CONTACTS`` per other colliding shape
+    (the robot has no self-collision, so every contact is a shape–ground pair).
+
+    Args:
+        shape_type: ``[shapes_per_world]`` ``newton.GeoType`` of each robot shape.
+        shape_wheel: ``[shapes_per_world]`` wheel slot of each shape, -1 for the others.
+        colliding: ``[shapes_per_world]`` whether the shape collides with the ground in the model.
+    """
+    total = 0
+    sliced_wheels = set()
+    for kind, wheel, collides in zip(shape_type, shape_wheel, colliding, strict=True):
+        if not collides:
+            continue
+        if wheel >= 0 and int(kind) == int(newton.GeoType.CYLINDER):
+            total += SLICE_MAX_CONTACTS
+            sliced_wheels.add(int(wheel))
+        else:
+            total += GROUND_PAIR_MAX_CONTACTS.get(newton.GeoType(int(kind)), DEFAULT_GROUND_PAIR_MAX_CONTACTS)
+    return total + LYING_WHEEL_EXTRA_CONTACTS * len(sliced_wheels)
+
+
+def pooled_contact_capacity(mean_capacity: int, bound: int, num_worlds: int) -> int:
+    """``nconmax`` per world such that the pooled buffer (MuJoCo Warp keeps one contact buffer of
+    ``nconmax × num_worlds`` for all worlds) holds any one world at ``bound`` while the others average
+    ``mean_capacity``."""
+    return mean_capacity + max(0, -(-(bound - mean_capacity) // num_worlds))
+
+
 @dataclass(kw_only=True)
 class SimConfig:
     """Simulation settings; defaults are the training settings."""
@@ -97,9 +152,12 @@ class SimConfig:
     (``probe_ground_touch_kernel``) and they pass through the floor, which is fine for bodies whose touch ends
     the episode or is penalized, and saves the solver their contacts."""
     nconmax: int | None = None
-    """Contacts per world; ``None`` uses ``contact_capacity(wheel_model)``."""
+    """Contacts per world of MuJoCo Warp's pooled contact buffer (``nconmax × num_worlds`` shared by all worlds);
+    ``None``: ``pooled_contact_capacity(contact_capacity(wheel_model), contact_bound, num_worlds)``, so one world
+    can reach the geometric bound while the others average the measured capacity (issue 28)."""
     njmax: int | None = None
-    """Constraint rows per world; ``None`` sizes from nconmax."""
+    """Constraint rows per world (a hard per-world limit); ``None``: ``ROWS_PER_CONTACT[cone] × contact_bound +
+    LIMIT_ROWS``, the most one world can need."""
     ground_friction: float = GROUND_FRICTION
     use_cuda_graph: bool = True
     skate: SkateParams = field(default_factory=SkateParams)

@@ -9,8 +9,10 @@ Choices (measured on CPU, see the issue note and ``benchmarks/``):
 - 200 Hz physics, decimation 4 → 50 Hz control (the paper's rate).
 - MuJoCo Warp, Newton solver, pyramidal cone, implicitfast, 10 iterations / 20 line-search iterations
   (mjlab's locomotion settings); the wheels' rolling tests pass with these.
-- Contact buffer ``nconmax`` per world = measured maximum for the wheel model × 1.5 + a fallen robot's links
-  (``MEASURED_MAX_CONTACTS``); constraint rows ``njmax`` = 5 × nconmax + joint-limit rows. Overflow is never silent: the
+- Capacities (issue 28): MuJoCo Warp pools contacts over worlds (``nconmax × W``) but limits constraint rows per
+  world (``njmax``). ``njmax`` = rows per contact × ``contact_bound`` (the most ground contacts one world's shapes
+  can produce) + joint-limit rows; ``nconmax`` = the measured capacity (``MEASURED_MAX_CONTACTS`` × 1.5 + a fallen
+  robot's links) + a share of the bound's excess, so one world can reach the bound. Overflow is never silent: the
   ``OVERFLOW`` observable bitmask is kept per world, ``check_overflow()`` raises, and ``overflow_flags``
   is a device array the env logs without a host sync.
 - The ``barrel`` model needs Newton's collision pipeline (``use_mujoco_contacts=False``).
@@ -27,14 +29,18 @@ from newton_skate.robot.skate import WheelModel, WheelModelKind
 from newton_skate.sim.buffers import SimBuffers
 from newton_skate.sim.config import (
     GROUND_PROBE_HEIGHT,
+    LIMIT_ROWS,
     NUM_BODY_JOINTS,
+    ROWS_PER_CONTACT,
     NUM_WHEELS,
     WHEEL_CONTACT_FORCE_THRESHOLD,
     ContactOverflowError,
     GroundContactClass,
     SimConfig,
     check_solver_options,
+    contact_bound,
     contact_capacity,
+    pooled_contact_capacity,
 )
 from newton_skate.sim.model import RobotLayout, build_model
 from newton_skate.sim.sim_kernels import (
@@ -75,9 +81,11 @@ class SkateSimulator:
         self.use_newton_contacts = self.wheel_model.kind is WheelModelKind.BARREL
         self.ground_probe = cfg.ground_contacts == "wheels"
         """Non-wheel ground touch by height test instead of solver contacts."""
-        self.nconmax = cfg.nconmax or contact_capacity(self.wheel_model, wheels_only=self.ground_probe)
-        # Rows per contact: normal + 2 × 2 pyramidal friction edges; plus joint limits of 23 joints.
-        self.njmax = cfg.njmax or (5 * self.nconmax + 2 * NUM_BODY_JOINTS)
+        self.contact_bound = self._contact_bound()
+        """Most ground contacts one world can produce (``config.contact_bound``)."""
+        mean_capacity = contact_capacity(self.wheel_model, wheels_only=self.ground_probe)
+        self.nconmax = cfg.nconmax or pooled_contact_capacity(mean_capacity, self.contact_bound, cfg.num_worlds)
+        self.njmax = cfg.njmax or (ROWS_PER_CONTACT[cfg.cone] * self.contact_bound + LIMIT_ROWS)
         self.solver = newton.solvers.SolverMuJoCo(
             self.model,
             nconmax=self.nconmax,
@@ -112,6 +120,16 @@ class SkateSimulator:
         self._set_initial_state()
 
     # ------------------------------------------------------------------ setup
+
+    def _contact_bound(self) -> int:
+        """``config.contact_bound`` of one world; Newton's own contacts (``barrel``) keep the measured capacity."""
+        if self.use_newton_contacts:
+            return contact_capacity(self.wheel_model, wheels_only=self.ground_probe)
+        lay = self.layout
+        per_world = slice(0, lay.shapes_per_world)
+        collide = int(newton.ShapeFlags.COLLIDE_SHAPES)
+        colliding = (self.model.shape_flags.numpy()[per_world] & collide) != 0
+        return contact_bound(self.model.shape_type.numpy()[per_world], lay.shape_wheel, colliding)
 
     def _silence_convergence_warnings(self) -> None:
         """Keep MuJoCo Warp's overflow prints, drop its per-step "iteration limit reached" prints.

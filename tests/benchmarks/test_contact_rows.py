@@ -1,0 +1,42 @@
+"""benchmarks.contact_rows: per-world contacts and rows per scenario, MuJoCo Warp's stage tracer on the CPU, and the
+random-target soak that the capacities must hold (issue 28)."""
+
+from __future__ import annotations
+
+import pytest
+
+from benchmarks.contact_rows import ContactRowsArgs, flatten_trace, format_stages, format_summary, run_contact_rows, \
+    run_scenario
+from newton_skate.sim.simulator import SimConfig, SkateSimulator
+
+
+def test_flatten_trace_by_hand():
+    trace = {"step": ((1.0, 2.0), {"collision": ((0.5,), {}), "solve": ((1.5, 0.5), {})})}
+    assert flatten_trace(trace) == [("step", 3.0, 2), ("step/collision", 0.5, 1), ("step/solve", 2.0, 2)]
+
+
+def test_contact_rows_standing_and_rolling(tmp_path):
+    args = ContactRowsArgs(scenarios=("standing", "rolling"), worlds=2, steps=2, settle=3, profile_steps=1,
+                           out_dir=tmp_path, tag="t")
+    summaries, stages, path = run_contact_rows(args)
+    assert path.exists() and (tmp_path / "t_contact_rows_stages.csv").exists()
+    for row in summaries:
+        # upright wheels in the crouch: three slices per wheel touch, two rim points each, 4 pyramid rows a contact
+        assert row["contacts_max"] >= 48 and row["rows_max"] == 4 * row["contacts_max"]
+        assert row["overflow_worlds"] == 0 and row["substeps_sampled"] == 2 * 4
+        assert 0.0 < row["collision_share"] < 1.0 and 0.0 < row["solve_share"] < 1.0
+    names = {s[2].rsplit("/", 1)[-1] for s in [(0, 0, r["stage"]) for r in stages]}
+    assert {"collision", "make_constraint", "solve", "newton (outside mjw.step)"} <= names
+    assert "rolling" in format_summary(summaries) and "collision" in format_stages(stages)
+
+
+@pytest.mark.slow
+def test_random_targets_soak_stays_within_the_capacities():
+    """Two worlds, 300 control steps of random PD targets (the robots fall, flail and lie), every substep."""
+    sim = SkateSimulator(SimConfig(num_worlds=2, wheel_model="slices:9", device="cpu"))
+    summary, _ = run_scenario(sim, "random", ContactRowsArgs(worlds=2, steps=300, profile_steps=0, seed=1))
+    assert summary["overflow_worlds"] == 0
+    assert summary["contacts_max"] <= sim.contact_bound
+    assert summary["rows_max"] <= sim.njmax
+    assert summary["pool_peak"] <= summary["naconmax"]
+    assert summary["contacts_max"] > 0 and summary["trunk_height_end_m"] < 0.6  # they did fall
