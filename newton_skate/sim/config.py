@@ -52,8 +52,10 @@ class GroundContactClass(enum.IntEnum):
 
 
 def contact_capacity(model: WheelModel, *, wheels_only: bool = False) -> int:
-    """``nconmax`` per world: measured maximum × 1.5, plus a fallen robot's link contacts unless only the wheels
-    collide with the ground."""
+    """Mean share of the pooled contact buffer per world: measured maximum × 1.5, plus a fallen robot's link
+    contacts; with ``wheels_only`` as well (``python -m benchmarks.contact_rows``, 2026-12-18: a lying robot whose
+    links pass through the floor sinks onto its skates, and its wheels then make up to 124 contacts at slices:9,
+    more than 1.5 × 80); a sphere wheel model without colliding links keeps no margin."""
     key = str(model)
     if key in MEASURED_MAX_CONTACTS:
         measured = MEASURED_MAX_CONTACTS[key]
@@ -61,7 +63,8 @@ def contact_capacity(model: WheelModel, *, wheels_only: bool = False) -> int:
         measured = NUM_WHEELS * 2 * min(model.slices, 5)
     else:
         raise ValueError(f"no contact measurement for wheel model {model}")
-    return int(1.5 * measured) + (0 if wheels_only else FALLEN_ROBOT_CONTACTS)
+    sinks_onto_slices = wheels_only and model.kind is WheelModelKind.SLICES
+    return int(1.5 * measured) + (FALLEN_ROBOT_CONTACTS if sinks_onto_slices or not wheels_only else 0)
 
 
 GROUND_PAIR_MAX_CONTACTS = {

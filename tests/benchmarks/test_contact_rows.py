@@ -7,6 +7,8 @@ import pytest
 
 from benchmarks.contact_rows import ContactRowsArgs, flatten_trace, format_stages, format_summary, run_contact_rows, \
     run_scenario
+from newton_skate.robot.skate import WheelModel
+from newton_skate.sim.config import contact_capacity
 from newton_skate.sim.simulator import SimConfig, SkateSimulator
 
 
@@ -40,3 +42,16 @@ def test_random_targets_soak_stays_within_the_capacities():
     assert summary["rows_max"] <= sim.njmax
     assert summary["pool_peak"] <= summary["naconmax"]
     assert summary["contacts_max"] > 0 and summary["trunk_height_end_m"] < 0.6  # they did fall
+
+
+@pytest.mark.slow
+def test_every_world_lying_sunk_on_its_skates_fits_the_pool():
+    """With ``ground_contacts=wheels`` a lying robot's links pass through the floor and it sinks onto its skates:
+    its wheels then make more contacts than upright ones. Every world can lie at once (the bare-physics ceiling's
+    robots all fall), so the pool's mean share per world must hold that."""
+    sim = SkateSimulator(SimConfig(num_worlds=4, wheel_model="slices:9", device="cpu", ground_contacts="wheels"))
+    summary, _ = run_scenario(sim, "fallen", ContactRowsArgs(worlds=4, steps=40, settle=25, profile_steps=0))
+    mean_share = contact_capacity(WheelModel.parse("slices:9"), wheels_only=True)
+    assert summary["contacts_max"] > 80  # sunk: more than an upright robot's settle maximum
+    assert summary["contacts_max"] <= mean_share <= sim.nconmax
+    assert summary["overflow_worlds"] == 0
