@@ -69,9 +69,9 @@ class BenchmarkSettings:
     ground_contacts: str | None = None
     """``wheels``: only the wheels collide with the ground, other bodies' touch is a height test (default ``all``)."""
     nconmax: int | None = None
-    """Contacts per world (default: ``contact_capacity`` of the wheel model)."""
+    """Contacts per world of the pooled buffer (default: ``pooled_contact_capacity``, ``SimConfig.nconmax``)."""
     njmax: int | None = None
-    """Constraint rows per world (default: 5 × nconmax + joint limits)."""
+    """Constraint rows per world (default: rows per contact × ``contact_bound`` + joint limits)."""
     # --- learner options (None: the gait's runner config)
     num_learning_epochs: int | None = None
     """PPO epochs per iteration (runner config 5)."""

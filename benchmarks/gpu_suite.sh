@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # The GPU evidence in one command on the lent machine (docs/gpu.md), results flat in $OUT (or ./gpu_out):
+#   bash benchmarks/gpu_suite.sh issue28                 # = sweep28 soak28 big: issue 28's targets, ~9 min on one GPU
 #   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ~8 min on one H100, first compile included
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each
@@ -63,7 +64,17 @@ variants=(
   "solver_iterations=3 ls_iterations=5 train_iterations=0"
   "tolerance=1e-5 train_iterations=0"
 )
+# issue 28's variants at 16384 worlds, slices:9, each against the default row of the same run: the capacities
+# before issue 28 (what the per-world contact bound costs), 3 of 4 rows per contact (elliptic cone: the physics
+# tests pass, their numbers move: benchmarks/README.md), fewer iteration caps, wheels-only ground contacts.
+variants28=(
+  "nconmax=144 njmax=766 train_iterations=0"
+  "cone=elliptic train_iterations=0"
+  "solver_iterations=3 ls_iterations=5 train_iterations=0"
+  "ground_contacts=wheels train_iterations=0"
+)
 if [ "$tiny" = 1 ]; then
+  variants28=("nconmax=144 njmax=766 train_iterations=0" "cone=elliptic train_iterations=0")
   variants=("solver_iterations=10 ls_iterations=20 train_iterations=0" "ground_contacts=wheels train_iterations=0"
             "num_mini_batches=2 disc_updates=2 fused_adam=true")
 fi
@@ -71,7 +82,9 @@ fi
 [ $# -gt 0 ] || set -- issue15
 parts=()
 for part in "$@"; do
-  if [ "$part" = issue15 ]; then parts+=(sweep graph soak); else parts+=("$part"); fi
+  if [ "$part" = issue15 ]; then parts+=(sweep graph soak)
+  elif [ "$part" = issue28 ]; then parts+=(sweep28 soak28 big)
+  else parts+=("$part"); fi
 done
 i=0
 while [ $i -lt ${#parts[@]} ]; do
@@ -97,6 +110,33 @@ while [ $i -lt ${#parts[@]} ]; do
       # redraw figure and tables from whatever rows were written (also after a timeout)
       run 20 python3 -m benchmarks.throughput --from-csv "$out/${tag}_throughput.csv" --figure-worlds \
         "$([ "$tiny" = 1 ] && echo 4 || echo 4096)" ;;
+    sweep28)
+      # issue 28's targets in one sweep, priority order (a cut budget drops the tail): at 16384 worlds slices:9 env
+      # + training + bare physics + humanoid (it carries the first compile), the variants (1.5 min), slices:1 and
+      # slices:15 (cost ratio at the figure's world count), then slices:9 at 4096; no new configuration after 5.3 min
+      if [ "$tiny" = 1 ]; then
+        sizes=(--worlds 4 2 --figure-worlds 4 --wheel-models slices:9 slices:1 slices:15 --other-worlds-wheel-models
+               slices:9 --env-steps 2 --warmup 1 --stats-steps 1 --train-iterations 1 --train-warmup 0
+               --num-steps-per-env 2)
+      else
+        sizes=(--worlds 16384 4096 --figure-worlds 16384 --wheel-models slices:9 slices:1 slices:15
+               --other-worlds-wheel-models slices:9 --env-steps 100 --warmup 10 --stats-steps 5
+               --train-iterations 3 --train-warmup 1 --max-minutes 5.3 --variants-max-minutes 1.5)
+      fi
+      run 380 python3 -m benchmarks.throughput ${dev[@]+"${dev[@]}"} "${sizes[@]}" --ceiling --variants "${variants28[@]}" \
+        --tag "${tag}_issue28" --out-dir "$out"
+      rc=$?
+      run 20 python3 -m benchmarks.throughput --from-csv "$out/${tag}_issue28_throughput.csv" --figure-worlds \
+        "$([ "$tiny" = 1 ] && echo 4 || echo 16384)" ;;
+    soak28)
+      # random actions with the training resets at 16384 worlds; peak contacts / rows beside the capacities
+      if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 1.5 --sync-every 100); fi
+      run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --tag "${tag}_issue28" --out-dir "$out"; rc=$? ;;
+    big)
+      # 32768 worlds: runs, or its row records the out-of-memory error (status column) before the first step
+      if [ "$tiny" = 1 ]; then sizes=(--worlds 8); else sizes=(--worlds 32768); fi
+      run 150 python3 -m benchmarks.throughput ${dev[@]+"${dev[@]}"} "${sizes[@]}" --wheel-models slices:9 --env-steps 20 \
+        --warmup 2 --stats-steps 2 --train-iterations 0 --tag "${tag}_big" --out-dir "$out"; rc=$? ;;
     graph)
       run 35 python3 -m pytest -q -p no:cacheprovider tests/env/test_cuda_graph.py; rc=$? ;;
     soak)

@@ -18,10 +18,12 @@ from benchmarks.common import COLUMNS, BenchmarkRow, is_finite_rate
 PAPER_STEPS_PER_S = {1: 2.91e4, 3: 1.49e4, 9: 7.13e3, 15: 3.97e3}
 """Isaac Lab env-steps/s of the paper, by slices per wheel."""
 
-TARGET_TRAIN_STEPS_PER_S = 250_000.0
-"""Training env-steps/s at 9 slices (issue target)."""
-TARGET_ENV_STEPS_PER_S = 500_000.0
-"""Env-only env-steps/s at 9 slices (issue target)."""
+TARGET_TRAIN_STEPS_PER_S = 500_000.0
+"""Training env-steps/s at 9 slices (issue 28 target; issue 15's was 250k)."""
+TARGET_BARE_STEPS_PER_S = 900_000.0
+"""Bare physics of the skater, env-steps/s at 9 slices (issue 28 target, at 16384 worlds)."""
+TARGET_ENV_OVER_BARE = 0.85
+"""Env-only rate / bare-physics rate at 9 slices, same world count (issue 28 target; issue 15 asked 500k env-only)."""
 TARGET_COST_RATIO = 1.5
 """Upper bound on cost(15 slices) / cost(1 slice) (issue target)."""
 
@@ -154,7 +156,7 @@ def _plot_against_worlds(ax_rate, ax_ratio, rows: list[BenchmarkRow]) -> None:
         if rates:
             x = sorted(rates)
             ax_rate.plot(x, [rates[n] for n in x], style, color=color, label=label)
-    for target in (TARGET_TRAIN_STEPS_PER_S, TARGET_ENV_STEPS_PER_S):
+    for target in (TARGET_TRAIN_STEPS_PER_S, TARGET_BARE_STEPS_PER_S):
         ax_rate.axhline(target, color="tab:red", lw=0.8, ls=":")
     ax_rate.set_xscale("log", base=2)
     ax_rate.set_yscale("log")
@@ -203,20 +205,29 @@ class TargetCheck:
 
 
 def check_targets(rows: list[BenchmarkRow], *, num_worlds: int) -> list[TargetCheck]:
-    """Check the issue's targets: rates at 9 slices (best world count), cost(15)/cost(1) at ``num_worlds``."""
+    """Check issue 28's targets: training and bare-physics rates at 9 slices (best world count), env-only / bare at
+    9 slices (best world count with both), cost(15)/cost(1) at ``num_worlds``."""
     checks = []
-    for field, threshold, name in (
-        ("train_env_steps_per_s", TARGET_TRAIN_STEPS_PER_S, "training env-steps/s at 9 slices"),
-        ("env_steps_per_s", TARGET_ENV_STEPS_PER_S, "env-only env-steps/s at 9 slices"),
+    bare_rows = [r for r in _ok(rows) if r.kind == "bare" and not r.options and r.wheel_model == "slices:9"]
+    for field, threshold, name, pool in (
+        ("train_env_steps_per_s", TARGET_TRAIN_STEPS_PER_S, "training env-steps/s at 9 slices", _env_defaults(rows)),
+        ("env_steps_per_s", TARGET_BARE_STEPS_PER_S, "bare physics env-steps/s at 9 slices", bare_rows),
     ):
-        candidates = [
-            r for r in _env_defaults(rows) if r.wheel_model == "slices:9" and is_finite_rate(getattr(r, field))
-        ]
+        candidates = [r for r in pool if r.wheel_model == "slices:9" and is_finite_rate(getattr(r, field))]
         best = max(candidates, key=lambda r: getattr(r, field), default=None)
         value = getattr(best, field) if best else math.nan
         checks.append(TargetCheck(target=f"{name} >= {threshold:,.0f}", value=value, threshold=threshold,
                                   where=f"{best.num_worlds} worlds" if best else "no data",
                                   passed=None if best is None else value >= threshold))
+    bare = {r.num_worlds: r.env_steps_per_s for r in bare_rows if is_finite_rate(r.env_steps_per_s)}
+    ratios = {r.num_worlds: r.env_steps_per_s / bare[r.num_worlds] for r in _env_defaults(rows)
+              if r.wheel_model == "slices:9" and r.num_worlds in bare and is_finite_rate(r.env_steps_per_s)}
+    best_worlds = max(ratios, key=ratios.get, default=None)
+    ratio = ratios[best_worlds] if best_worlds is not None else math.nan
+    checks.append(TargetCheck(target=f"env-only / bare physics at 9 slices >= {TARGET_ENV_OVER_BARE}", value=ratio,
+                              threshold=TARGET_ENV_OVER_BARE,
+                              where=f"{best_worlds} worlds" if best_worlds is not None else "no data",
+                              passed=None if best_worlds is None else ratio >= TARGET_ENV_OVER_BARE))
     worlds = pick_worlds(rows, num_worlds)
     for field, label in (("env_steps_per_s", "env only"), ("train_env_steps_per_s", "training")):
         rates = _rates_by_slices(rows, worlds, field) if worlds is not None else {}

@@ -85,15 +85,25 @@ def test_failed_configuration_is_recorded_and_sweep_continues(tmp_path):
 
 
 def test_verdict_against_hand_made_rows():
-    def row(wheel: str, slices: float, env: float, train: float) -> BenchmarkRow:
-        return BenchmarkRow(tag="t", device_name="gpu", date="d", wheel_model=wheel, slices=slices, num_worlds=4096,
-                            env_steps_per_s=env, train_env_steps_per_s=train)
+    def row(wheel: str, slices: float, env: float, train: float, *, kind: str = "env", worlds: int = 4096
+            ) -> BenchmarkRow:
+        return BenchmarkRow(tag="t", device_name="gpu", date="d", wheel_model=wheel, slices=slices, num_worlds=worlds,
+                            env_steps_per_s=env, train_env_steps_per_s=train, kind=kind)
 
     rows = [row("slices:1", 1, 600_000.0, 300_000.0), row("slices:9", 9, 550_000.0, 240_000.0),
-            row("slices:15", 15, 300_000.0, 200_000.0)]
+            row("slices:15", 15, 300_000.0, 200_000.0), row("slices:9", 9, 600_000.0, float("nan"), kind="bare"),
+            row("slices:9", 9, 700_000.0, 520_000.0, worlds=16384),
+            row("slices:9", 9, 950_000.0, float("nan"), kind="bare", worlds=16384)]
     checks = {c.target.split(" >=")[0].split(" <=")[0]: c for c in check_targets(rows, num_worlds=4096)}
-    assert checks["training env-steps/s at 9 slices"].passed is False  # 240k < 250k
-    assert checks["env-only env-steps/s at 9 slices"].passed is True  # 550k >= 500k
+    assert checks["training env-steps/s at 9 slices"].passed is True  # 520k >= 500k at 16384 worlds
+    assert checks["training env-steps/s at 9 slices"].where == "16384 worlds"
+    assert checks["bare physics env-steps/s at 9 slices"].passed is True  # 950k >= 900k
+    only_4096 = {c.target.split(" >=")[0]: c for c in check_targets(rows[:4], num_worlds=4096)}
+    assert only_4096["training env-steps/s at 9 slices"].passed is False  # 240k < 500k
+    assert only_4096["bare physics env-steps/s at 9 slices"].passed is False  # 600k < 900k
+    # env / bare: 550k / 600k = 0.917 at 4096 beats 700k / 950k = 0.737 at 16384
+    assert checks["env-only / bare physics at 9 slices"].value == pytest.approx(550 / 600)
+    assert checks["env-only / bare physics at 9 slices"].passed is True
     assert checks["cost(15)/cost(1), env only"].value == pytest.approx(2.0)  # 600k / 300k
     assert checks["cost(15)/cost(1), env only"].passed is False
     assert checks["cost(15)/cost(1), training"].value == pytest.approx(1.5)  # 300k / 200k, at the bound
