@@ -66,6 +66,8 @@ class BenchmarkSettings:
     """Line-search tolerance (MuJoCo default 0.01)."""
     warm_start: bool | None = None
     """False disables MuJoCo's warm start."""
+    jacobian: str | None = None
+    """``dense`` or ``sparse`` constraint Jacobian (default ``auto``: sparse for the skater's 37 DoFs)."""
     ground_contacts: str | None = None
     """``wheels``: only the wheels collide with the ground, other bodies' touch is a height test (default ``all``)."""
     nconmax: int | None = None
@@ -91,7 +93,7 @@ class BenchmarkSettings:
     def sim_overrides(self) -> dict:
         """SimConfig fields set by this run's flags."""
         names = ("solver_iterations", "ls_iterations", "cone", "solver", "tolerance", "ls_tolerance", "warm_start",
-                 "ground_contacts", "nconmax", "njmax")
+                 "jacobian", "ground_contacts", "nconmax", "njmax")
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
     def options_label(self) -> str:

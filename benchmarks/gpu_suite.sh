@@ -65,10 +65,12 @@ variants=(
   "tolerance=1e-5 train_iterations=0"
 )
 # issue 28's variants at 16384 worlds, slices:9, each against the default row of the same run: the capacities
-# before issue 28 (what the per-world contact bound costs), 3 of 4 rows per contact (elliptic cone: the physics
+# before issue 28 (what the per-world contact bound costs), the dense constraint Jacobian (same equations; MuJoCo
+# Warp picks sparse above 32 DoFs, ours has 37), 3 of 4 rows per contact (elliptic cone: the physics
 # tests pass, their numbers move: benchmarks/README.md), fewer iteration caps, wheels-only ground contacts.
 variants28=(
   "nconmax=144 njmax=766 train_iterations=0"
+  "jacobian=dense train_iterations=0"
   "cone=elliptic train_iterations=0"
   "solver_iterations=3 ls_iterations=5 train_iterations=0"
   "ground_contacts=wheels train_iterations=0"

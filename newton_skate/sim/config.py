@@ -147,6 +147,9 @@ class SimConfig:
     """Solver convergence tolerance; ``None`` keeps MuJoCo's default (1e-8)."""
     ls_tolerance: float | None = None
     """Line-search tolerance; ``None`` keeps MuJoCo's default (0.01)."""
+    jacobian: str = "auto"
+    """Constraint Jacobian storage, ``auto``, ``dense`` or ``sparse`` (MuJoCo's ``jacobian`` option: the same
+    equations either way). ``auto`` is MuJoCo Warp's choice: sparse above 32 DoFs, so sparse for the skater (37)."""
     warm_start: bool = True
     """Start each solve from the previous step's accelerations (MuJoCo's ``warmstart`` flag)."""
     ground_contacts: str = "all"
@@ -181,6 +184,8 @@ def check_solver_options(cfg: SimConfig) -> None:
         raise ValueError(f"SimConfig.cone must be 'pyramidal' or 'elliptic', got {cfg.cone!r}")
     if cfg.ground_contacts not in GROUND_CONTACTS:
         raise ValueError(f"SimConfig.ground_contacts must be one of {GROUND_CONTACTS}, got {cfg.ground_contacts!r}")
+    if cfg.jacobian not in ("auto", "dense", "sparse"):
+        raise ValueError(f"SimConfig.jacobian must be 'auto', 'dense' or 'sparse', got {cfg.jacobian!r}")
     if cfg.solver not in ("newton", "cg"):
         raise ValueError(f"SimConfig.solver must be 'newton' or 'cg', got {cfg.solver!r}")
     if cfg.solver_iterations < 1 or cfg.ls_iterations < 1:

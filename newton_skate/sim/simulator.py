@@ -96,6 +96,7 @@ class SkateSimulator:
             solver=cfg.solver,
             tolerance=cfg.tolerance,
             ls_tolerance=cfg.ls_tolerance,
+            jacobian=cfg.jacobian,
             integrator="implicitfast",
             use_mujoco_contacts=not self.use_newton_contacts,
         )

@@ -14,6 +14,9 @@ def test_solver_options_reach_mujoco_warp():
     assert not int(opt.disableflags) & int(mjw.DisableBit.WARMSTART)
     assert (opt.iterations, opt.ls_iterations) == (5, 10)  # halved from mjlab's 10 / 20: benchmarks/README.md
     assert int(opt.solver) == int(mjw.SolverType.NEWTON) and int(opt.cone) == int(mjw.ConeType.PYRAMIDAL)
+    assert default.solver.mjw_model.is_sparse  # MuJoCo Warp's auto: sparse above 32 DoFs (the skater has 37)
+    dense = SkateSimulator(SimConfig(num_worlds=1, wheel_model="sphere", device="cpu", jacobian="dense"))
+    assert not dense.solver.mjw_model.is_sparse
 
     cfg = SimConfig(num_worlds=1, wheel_model="sphere", device="cpu", solver_iterations=4, ls_iterations=6,
                     solver="cg", cone="elliptic", tolerance=1e-5, ls_tolerance=0.05, warm_start=False)
@@ -30,6 +33,7 @@ def test_solver_options_reach_mujoco_warp():
     [
         ("cone", "round", "SimConfig.cone"),
         ("solver", "pgs", "SimConfig.solver"),
+        ("jacobian", "blocked", "SimConfig.jacobian"),
         ("solver_iterations", 0, "solver_iterations"),
         ("tolerance", 0.0, "SimConfig.tolerance"),
         ("njmax", 0, "SimConfig.njmax"),
