@@ -18,10 +18,11 @@ step): contacts per world (MuJoCo Warp's contact buffer, by ``worldid``) and con
 (``capacity_overflow_mask``) were set.
 
 Stage profile: MuJoCo Warp times its stages with ``warp_util.EventTracer`` (CUDA events around every
-``@event_scope`` function: ``collision``, ``make_constraint``, ``solve``, ...). CUDA events do not exist on the
-CPU, so ``host_event_tracer`` swaps the tracer's event functions for a host clock (the thread's CPU time: Warp's
-CPU kernels run on the launching thread, so another job on the machine does not inflate it). The same tree, in
-ms per substep; ``newton (outside mjw.step)`` is ``SolverMuJoCo.step`` minus ``mujoco_warp.step``.
+``@event_scope`` function: ``collision``, ``make_constraint``, ``solve``, ...); on a GPU it is used as is (the
+simulator then runs without a CUDA graph). CUDA events do not exist on the CPU, so ``host_event_tracer`` swaps the
+tracer's event functions for a host clock (the thread's CPU time: Warp's CPU kernels run on the launching thread,
+so another job on the machine does not inflate it). The same tree, in ms per substep; ``newton (outside
+mjw.step)`` is ``SolverMuJoCo.step`` minus ``mujoco_warp.step``.
 
 Writes ``<out-dir>/<tag>_contact_rows.csv`` (one row per option set × scenario) and
 ``<tag>_contact_rows_stages.csv`` (option set × scenario × stage) and prints both as markdown tables.
@@ -131,8 +132,23 @@ def flatten_trace(trace: dict, prefix: str = "") -> list[tuple[str, float, int]]
 # --------------------------------------------------------------------------- scenarios
 
 
+@contextlib.contextmanager
+def stage_tracer(device: wp.context.Device):
+    """MuJoCo Warp's ``EventTracer``: CUDA events on a GPU (the simulator runs without a graph), the host clock on
+    the CPU (``host_event_tracer``)."""
+    if device.is_cpu:
+        with host_event_tracer() as tracer:
+            yield tracer
+        return
+    from mujoco_warp._src import warp_util
+
+    with warp_util.EventTracer() as tracer:
+        yield tracer
+
+
 class SubstepSampler:
-    """Wraps ``sim.solver.step`` on the instance: after every substep, contacts and rows per world (host copy)."""
+    """Wraps ``sim.solver.step`` on the instance: after every substep, contacts and rows per world (host copy); the
+    time of each ``SolverMuJoCo.step`` call (thread CPU time on the CPU, CUDA events on a GPU)."""
 
     def __init__(self, sim):
         self.sim = sim
@@ -140,20 +156,35 @@ class SubstepSampler:
         self.rows: list[np.ndarray] = []
         self.pool_used = 0
         self.enabled = True
-        self.solver_ms = 0.0
-        self.substeps = 0
+        self._times: list[tuple] = []
+        self._host = _HostWarp(time.thread_time) if sim.device.is_cpu else wp
         inner = sim.solver.step
 
         def step(*args, **kwargs):
-            start = time.thread_time()
+            begin, end = self._host.Event(enable_timing=True), self._host.Event(enable_timing=True)
+            self._host.record_event(begin)
             result = inner(*args, **kwargs)
-            self.solver_ms += 1000.0 * (time.thread_time() - start)
-            self.substeps += 1
+            self._host.record_event(end)
+            self._times.append((begin, end))
             if self.enabled:
                 self._sample()
             return result
 
         sim.solver.step = step
+
+    def restart_timing(self) -> None:
+        """Forget the step times recorded so far."""
+        self._times = []
+
+    @property
+    def substeps(self) -> int:
+        """``SolverMuJoCo.step`` calls since ``restart_timing``."""
+        return len(self._times)
+
+    def solver_ms(self) -> float:
+        """Total time of those calls [ms] (synchronizes the device)."""
+        wp.synchronize_device(self.sim.device)
+        return float(sum(self._host.get_event_elapsed_time(b, e) for b, e in self._times))
 
     def _sample(self) -> None:
         data = self.sim.solver.mjw_data
@@ -194,11 +225,11 @@ def run_scenario(sim, scenario: str, args: ContactRowsArgs) -> tuple[dict, list[
     overflow = np.zeros(sim.num_worlds, dtype=bool)
     settle = 0 if scenario == "random" else args.settle
 
-    def control_step() -> None:
+    def control_step(step=None) -> None:
         if scenario == "random":
             noise = rng.uniform(-1.0, 1.0, size=(sim.num_worlds, crouch.size)) * args.random_scale
             sim.buffers.joint_target.assign((crouch + noise).astype(np.float32))
-        sim.step()
+        (step or sim.step)()
         overflow[:] |= sim.overflow_flags.numpy() != 0
 
     sampler.enabled = False
@@ -219,20 +250,47 @@ def run_scenario(sim, scenario: str, args: ContactRowsArgs) -> tuple[dict, list[
     }
     stages: list[tuple[str, float, int]] = []
     if args.profile_steps > 0:
-        sampler.solver_ms, sampler.substeps = 0.0, 0
-        with host_event_tracer() as tracer:
-            for _ in range(args.profile_steps):
-                control_step()
-            trace = tracer.trace()
-        substeps = max(sampler.substeps, 1)
-        stages = [(path, ms / substeps, calls) for path, ms, calls in flatten_trace(trace)]
+        stages, step_ms, substeps = _profile(sim, sampler, control_step, args.profile_steps)
         mjw_step = sum(ms for path, ms, _ in stages if path == "step")
-        summary["solver_step_cpu_ms"] = sampler.solver_ms / substeps
-        stages.append(("newton (outside mjw.step)", sampler.solver_ms / substeps - mjw_step, substeps))
+        summary["solver_step_ms"] = step_ms
+        summary["profile_substeps"] = substeps
+        stages.append(("newton (outside mjw.step)", step_ms - mjw_step, substeps))
         for stage in ("collision", "make_constraint", "solve"):
-            summary[f"{stage}_share"] = sum(ms for path, ms, _ in stages if path.rsplit("/", 1)[-1] == stage) / max(
-                sampler.solver_ms / substeps, 1e-12)
+            summary[f"{stage}_share"] = sum(ms for path, ms, _ in stages
+                                            if path.rsplit("/", 1)[-1] == stage) / max(step_ms, 1e-12)
     return summary, stages
+
+
+def _profile(sim, sampler: SubstepSampler, control_step, steps: int) -> tuple[list[tuple[str, float, int]], float, int]:
+    """``steps`` control steps under the stage tracer: stage rows in ms per substep, ``SolverMuJoCo.step`` ms per
+    substep, substeps. On a GPU one control step is captured with the tracer on and the graph launched ``steps``
+    times (as MuJoCo Warp's ``testspeed --event_trace``): the events then time the GPU's work, not the host's
+    launches."""
+    totals: dict[str, list] = {}
+    solver_ms = 0.0
+    with stage_tracer(sim.device) as tracer:
+        if sim.device.is_cpu:
+            sampler.restart_timing()
+            for _ in range(steps):
+                control_step()
+            traces, solver_ms, substeps = [tracer.trace()], sampler.solver_ms(), sampler.substeps
+        else:
+            sampler.restart_timing()
+            with wp.ScopedCapture(device=sim.device) as capture:
+                sim.simulate()
+            traces = []
+            for _ in range(steps):
+                control_step(lambda: wp.capture_launch(capture.graph))
+                solver_ms += sampler.solver_ms()  # the captured substeps' events, re-recorded by each launch
+                traces.append(tracer.trace())
+            substeps = steps * sampler.substeps
+    for trace in traces:
+        for path, ms, calls in flatten_trace(trace):
+            entry = totals.setdefault(path, [0.0, 0])
+            entry[0] += ms
+            entry[1] += calls
+    substeps = max(substeps, 1)
+    return [(path, ms / substeps, calls) for path, (ms, calls) in totals.items()], solver_ms / substeps, substeps
 
 
 def run_contact_rows(args: ContactRowsArgs) -> tuple[list[dict], list[dict], Path]:
@@ -248,7 +306,9 @@ def run_contact_rows(args: ContactRowsArgs) -> tuple[list[dict], list[dict], Pat
     path = args.out_dir / f"{args.tag}_contact_rows.csv"
     stage_path = args.out_dir / f"{args.tag}_contact_rows_stages.csv"
     for text, options in parsed:
-        cfg = SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=args.device, **options)
+        # no CUDA graph: the stage tracer's events and the per-substep samples sit between the solver's launches
+        cfg = SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=args.device,
+                        use_cuda_graph=False, **options)
         for scenario in args.scenarios:
             sim = SkateSimulator(cfg)  # fresh per scenario: no warm-start or contact state carries over
             start = time.perf_counter()
@@ -273,7 +333,7 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
 def format_summary(rows: list[dict]) -> str:
     """Markdown table: contacts and rows per world per option set and scenario."""
     lines = ["| options | scenario | contacts mean | max | rows mean | max | nconmax / njmax | pool peak / naconmax "
-             "| overflow worlds | collision / constraint / solve share of SolverMuJoCo.step (CPU) |",
+             "| overflow worlds | collision / constraint / solve share of SolverMuJoCo.step |",
              "|" + "---|" * 10]
     for r in rows:
         shares = " / ".join(f"{100 * r[k]:.0f} %" if k in r else "–"
@@ -289,7 +349,8 @@ def format_stages(rows: list[dict], *, max_depth: int = 4) -> str:
     keys = list(dict.fromkeys((r["options"], r["scenario"]) for r in rows))
     paths = list(dict.fromkeys(r["stage"] for r in rows if r["stage"].count("/") < max_depth))
     value = {(r["options"], r["scenario"], r["stage"]): r["ms_per_substep"] for r in rows}
-    lines = ["| stage (ms per substep, CPU thread time) | " + " | ".join(f"{o}: {s}" for o, s in keys) + " |",
+    header = " | ".join(f"{o}: {s}" for o, s in keys)
+    lines = [f"| stage (ms per substep; CPU: thread time, GPU: CUDA events) | {header} |",
              "|" + "---|" * (len(keys) + 1)]
     for p in paths:
         cells = [f"{value[(o, s, p)]:.2f}" if (o, s, p) in value else "–" for o, s in keys]

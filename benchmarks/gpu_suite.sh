@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU evidence in one command on the lent machine (docs/gpu.md), results flat in $OUT (or ./gpu_out):
-#   bash benchmarks/gpu_suite.sh issue28                 # = sweep28 soak28 big: issue 28's targets, ~9 min on one GPU
+#   bash benchmarks/gpu_suite.sh issue28                 # = sweep28 stages soak28 big: issue 28's targets, ~10 min
 #   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ~8 min on one H100, first compile included
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each
@@ -85,7 +85,7 @@ fi
 parts=()
 for part in "$@"; do
   if [ "$part" = issue15 ]; then parts+=(sweep graph soak)
-  elif [ "$part" = issue28 ]; then parts+=(sweep28 soak28 big)
+  elif [ "$part" = issue28 ]; then parts+=(sweep28 stages soak28 big)
   else parts+=("$part"); fi
 done
 i=0
@@ -130,6 +130,13 @@ while [ $i -lt ${#parts[@]} ]; do
       rc=$?
       run 20 python3 -m benchmarks.throughput --from-csv "$out/${tag}_issue28_throughput.csv" --figure-worlds \
         "$([ "$tiny" = 1 ] && echo 4 || echo 16384)" ;;
+    stages)
+      # MuJoCo Warp's per-stage times on the GPU (CUDA events in a captured control step) with contacts / rows per
+      # world, rolling and under random targets, defaults and the elliptic cone (fewer rows): where the solve goes
+      if [ "$tiny" = 1 ]; then sizes=(--device cpu --worlds 2 --steps 2 --settle 1 --profile-steps 1)
+      else sizes=(--device cuda:0 --worlds 4096 --steps 10 --settle 10 --profile-steps 5); fi
+      run 150 python3 -m benchmarks.contact_rows "${sizes[@]}" --scenarios rolling random --sets defaults cone=elliptic \
+        --tag "${tag}_issue28" --out-dir "$out"; rc=$? ;;
     soak28)
       # random actions with the training resets at 16384 worlds; peak contacts / rows beside the capacities
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 1.5 --sync-every 100); fi

@@ -5,8 +5,14 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.contact_rows import ContactRowsArgs, flatten_trace, format_stages, format_summary, run_contact_rows, \
-    run_scenario
+from benchmarks.contact_rows import (
+    ContactRowsArgs,
+    flatten_trace,
+    format_stages,
+    format_summary,
+    run_contact_rows,
+    run_scenario,
+)
 from newton_skate.robot.skate import WheelModel
 from newton_skate.sim.config import contact_capacity
 from newton_skate.sim.simulator import SimConfig, SkateSimulator
@@ -27,7 +33,7 @@ def test_contact_rows_standing_and_rolling(tmp_path):
         assert row["contacts_max"] >= 48 and row["rows_max"] == 4 * row["contacts_max"]
         assert row["overflow_worlds"] == 0 and row["substeps_sampled"] == 2 * 4
         assert 0.0 < row["collision_share"] < 1.0 and 0.0 < row["solve_share"] < 1.0
-    names = {s[2].rsplit("/", 1)[-1] for s in [(0, 0, r["stage"]) for r in stages]}
+    names = {r["stage"].rsplit("/", 1)[-1] for r in stages}
     assert {"collision", "make_constraint", "solve", "newton (outside mjw.step)"} <= names
     assert "rolling" in format_summary(summaries) and "collision" in format_stages(stages)
 
