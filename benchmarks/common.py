@@ -66,12 +66,14 @@ class BenchmarkSettings:
     """Line-search tolerance (MuJoCo default 0.01)."""
     warm_start: bool | None = None
     """False disables MuJoCo's warm start."""
+    jacobian: str | None = None
+    """``dense`` or ``sparse`` constraint Jacobian (default ``auto``: sparse for the skater's 37 DoFs)."""
     ground_contacts: str | None = None
     """``wheels``: only the wheels collide with the ground, other bodies' touch is a height test (default ``all``)."""
     nconmax: int | None = None
-    """Contacts per world (default: ``contact_capacity`` of the wheel model)."""
+    """Contacts per world of the pooled buffer (default: ``pooled_contact_capacity``, ``SimConfig.nconmax``)."""
     njmax: int | None = None
-    """Constraint rows per world (default: 5 × nconmax + joint limits)."""
+    """Constraint rows per world (default: rows per contact × ``contact_bound`` + joint limits)."""
     # --- learner options (None: the gait's runner config)
     num_learning_epochs: int | None = None
     """PPO epochs per iteration (runner config 5)."""
@@ -91,7 +93,7 @@ class BenchmarkSettings:
     def sim_overrides(self) -> dict:
         """SimConfig fields set by this run's flags."""
         names = ("solver_iterations", "ls_iterations", "cone", "solver", "tolerance", "ls_tolerance", "warm_start",
-                 "ground_contacts", "nconmax", "njmax")
+                 "jacobian", "ground_contacts", "nconmax", "njmax")
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
     def options_label(self) -> str:
@@ -286,3 +288,26 @@ def failure_status(error: BaseException) -> str:
 def is_finite_rate(value: float) -> bool:
     """True for a measured, positive, finite rate."""
     return math.isfinite(value) and value > 0.0
+
+
+def parse_options(text: str) -> dict:
+    """``"a=1 b=x"`` → SimConfig keyword arguments (ints, floats, bools, strings); ``defaults`` → {}."""
+    if text.strip() in ("", "defaults"):
+        return {}
+    options = {}
+    for item in text.split():
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"option set {text!r}: {item!r} is not name=value")
+        if value.lower() in ("true", "false"):
+            options[name] = value.lower() == "true"
+            continue
+        for kind in (int, float):
+            try:
+                options[name] = kind(value)
+                break
+            except ValueError:
+                continue
+        else:
+            options[name] = value
+    return options
