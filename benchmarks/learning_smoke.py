@@ -77,7 +77,8 @@ class Args:
     window: int = 10
     """Iterations averaged from ``settle`` and at the end."""
     margin: float = 0.1
-    """Relative lead of the trained run's last-window episode length over the frozen run's that reads as learning."""
+    """Relative lead (and extra growth since the settled window) of the trained run's episode length over the
+    frozen run's that reads as learning."""
     baseline: bool = False
     """Also run the untrained-baseline noise probe (32 worlds, 3 s) per gait."""
     report_only: bool = False
@@ -126,14 +127,22 @@ def summary(rows: list[dict], *, settle: int, window: int) -> dict:
 
 
 def verdict(trained: dict, frozen: dict, margin: float) -> str:
-    """"learns", "does not learn" or "too short" from the two runs' summaries (module docstring)."""
+    """What the two runs' summaries say (module docstring): "learns" when the trained run's last-window episode
+    length leads the frozen control's by ``margin`` and grew by ``margin`` more than the control's did since the
+    settled window (the fill goes on in both); "does not learn" when the two end within ``margin`` of each other;
+    else "undecided". A lead in episode length is survival; whether it moves is in the motion columns beside it."""
     if trained.get("too_short") or frozen.get("too_short"):
         return "too short"
     ours, control = trained["last"]["episode_length_s"], frozen["last"]["episode_length_s"]
-    drift = abs(control / frozen["settled"]["episode_length_s"] - 1.0)
-    if ours > (1.0 + margin) * control and drift < margin:
-        return "learns"
-    return "does not learn" if drift < margin else "undecided (the frozen control drifts)"
+    growth = ours / trained["settled"]["episode_length_s"] - control / frozen["settled"]["episode_length_s"]
+    if ours >= (1.0 + margin) * control and growth >= margin:
+        speed, speed_control = trained["last"]["move_forward_speed"], frozen["last"]["move_forward_speed"]
+        moving = "and moves faster" if speed >= (1.0 + margin) * speed_control else "but does not move faster"
+        return f"learns (lives {ours / control:.2f}x the frozen control's episodes, {moving}: " \
+               f"{speed:.3f} vs {speed_control:.3f} m/s in the move phase)"
+    if abs(ours / control - 1.0) < margin:
+        return "does not learn (trained and frozen end within the margin)"
+    return "undecided"
 
 
 def train(gait: str, args: Args, log_root: Path, arm: str) -> subprocess.Popen:
