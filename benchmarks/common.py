@@ -20,6 +20,7 @@ import torch
 import warp as wp
 
 from newton_skate.robot.skate import WheelModel, WheelModelKind
+from newton_skate.tasks import pump_glide
 
 GIB = float(1 << 30)
 NAN = float("nan")
@@ -41,7 +42,7 @@ class BenchmarkSettings:
     """Untimed PPO+AMP iterations before the timed ones."""
     num_steps_per_env: int | None = None
     """Rollout length per iteration; None: the gait's runner config (24)."""
-    gait: str = "pump"
+    gait: str = pump_glide.NAME
     """Task whose env and learner are benchmarked (``newton_skate.tasks.GAITS`` key)."""
     device: str | None = None
     """Warp/torch device; None picks CUDA when available."""

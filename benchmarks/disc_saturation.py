@@ -28,10 +28,11 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import torch
 import tyro
+
+from newton_skate.tasks import Gait, pump_glide
 
 OLD_BATCH = -1
 """Sentinel ``batch_size`` of the "old" preset, resolved at run time to the rollout size // 4 (how D's mini-batches
@@ -61,7 +62,7 @@ FIELDS = ("setting", "iteration", "d_updates", "batch_size", "learning_rate", "o
 class Args:
     """Options of ``python -m benchmarks.disc_saturation``."""
 
-    gait: Literal["pump", "push"] = "pump"
+    gait: Gait = pump_glide.NAME
     """Gait (env, reference data, AMP constants)."""
     out: Path
     """Output folder (CSV, collected windows)."""

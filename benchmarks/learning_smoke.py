@@ -31,6 +31,7 @@ import numpy as np
 import tyro
 
 from newton_skate import REPO_ROOT
+from newton_skate.tasks import GAIT_NAMES
 
 COLUMNS = {
     "iteration": lambda it: it["iteration"],
@@ -66,7 +67,8 @@ SIGNALS = ("episode_length_s", "move_forward_speed", "move_speed_ratio", "move_t
 class Args:
     """CPU learning gate (module docstring)."""
 
-    gaits: tuple[str, ...] = ("pump", "push")
+    gaits: tuple[str, ...] = GAIT_NAMES
+    """Gaits to train (default: every registered one)."""
     minutes: float = 6.0
     """Training wall clock per run (train.py --max-minutes; start-up comes on top). Both runs of a gait share the
     machine, so they see the same load."""

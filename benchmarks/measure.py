@@ -158,9 +158,9 @@ def make_runner(env, motion, settings: BenchmarkSettings):
     """Build rsl-rl's ``OnPolicyRunner`` with the gait's AMP-PPO config, as train.py does (no log dir)."""
     from rsl_rl.runners import OnPolicyRunner
 
-    from newton_skate.amp.runner_cfg import RUNNER_CFGS, build_train_cfg
+    from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
 
-    cfg = RUNNER_CFGS[settings.gait]()
+    cfg = amp_runner_cfg(settings.gait)
     if settings.num_steps_per_env is not None:
         cfg.num_steps_per_env = settings.num_steps_per_env
     cfg.ppo.use_mixed_precision = settings.mixed_precision

@@ -31,6 +31,7 @@ import warp as wp
 
 from benchmarks.common import default_tag, resolve_device, shared_stream, synchronize
 from benchmarks.measure import _random_actions
+from newton_skate.tasks import pump_glide
 
 
 @dataclass(kw_only=True)
@@ -43,7 +44,7 @@ class SoakArgs:
     max_minutes: float | None = None
     """Stop early after this many minutes (the report says how many steps ran)."""
     wheel_model: str = "slices:9"
-    gait: str = "pump"
+    gait: str = pump_glide.NAME
     device: str | None = None
     seed: int = 0
     ground_contacts: str = "all"

@@ -23,6 +23,7 @@ import warp as wp
 
 from benchmarks.common import default_tag, resolve_device, shared_stream, synchronize
 from benchmarks.measure import SyncTimer, _random_actions
+from newton_skate.tasks import pump_glide
 
 PARTS = {
     "domain randomization (every interval_steps)": ("env", "_apply_pending_randomization"),
@@ -42,7 +43,7 @@ class StepProfileArgs:
 
     worlds: int = 4096
     wheel_model: str = "slices:9"
-    gait: str = "pump"
+    gait: str = pump_glide.NAME
     steps: int = 100
     """Timed env steps (each part synchronized)."""
     warmup: int = 20

@@ -25,6 +25,7 @@ Public API: ``PUMP_GLIDE_TERMS``, ``PUSH_GLIDE_TERMS`` (term functions in the pa
 from __future__ import annotations
 
 import warp as wp
+
 from newton_skate.kernels.filters import VelocityFilterState
 from newton_skate.kernels.frame import RobotConstants, RobotFrame
 from newton_skate.kernels.math import (
@@ -332,7 +333,21 @@ PUSH_GLIDE_TERMS = (
     track_lin_vel_y_l2, track_ang_vel_z_l2,
 )
 """Push Glide reward table, paper order (23 keys; no feet_too_far)."""
-GAIT_TERMS = {"pump": PUMP_GLIDE_TERMS, "push": PUSH_GLIDE_TERMS}
+TERMS_BY_KEY = {t.key: t for t in (*PUMP_GLIDE_TERMS, *PUSH_GLIDE_TERMS)}
+"""Every reward term by its paper key: a gait's table is its weights dataclass, whose field names pick the terms."""
+
+
+def terms_of(weights: object) -> tuple:
+    """Return the term tuple of a reward-weights config (dataclass field names = keys, in table order).
+
+    Raises:
+        KeyError: a field names no term (docs/rewards.md lists the keys).
+    """
+    keys = tuple(getattr(weights, "__dataclass_fields__", {}) or vars(weights))
+    unknown = [k for k in keys if k not in TERMS_BY_KEY]
+    if unknown:
+        raise KeyError(f"reward weights {unknown} name no reward term; known keys: {sorted(TERMS_BY_KEY)}")
+    return tuple(TERMS_BY_KEY[k] for k in keys)
 
 
 def term_keys(terms) -> tuple[str, ...]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from newton_skate.amp.runner_cfg import RUNNER_CFGS
+from newton_skate.amp.runner_cfg import amp_runner_cfg
 from newton_skate.analysis.reward_probe import probe_rewards
 
 NUM_ENVS, STEPS = 8, 30
@@ -18,7 +18,7 @@ NUM_ENVS, STEPS = 8, 30
 @pytest.fixture(scope="module", params=["pump", "push"])
 def probes(request):
     gait = request.param
-    noise = RUNNER_CFGS[gait]().init_noise_std
+    noise = amp_runner_cfg(gait).init_noise_std
     zero, noisy = probe_rewards(gait, action_stds=(0.0, noise), num_envs=NUM_ENVS, steps=STEPS)
     return gait, zero, noisy
 
@@ -40,7 +40,7 @@ def test_without_the_clip_push_noise_still_pays():
     """With Push centred on its pose, trackable starts and the small initial std, the paper's Push table pays under
     the initial noise before any clip (it cost -0.42 per step with the crouch centre, all starts and std 0.5), so the
     clip is a guard, not what keeps a living step positive (docs/rewards.md)."""
-    noise = RUNNER_CFGS["push"]().init_noise_std
+    noise = amp_runner_cfg("push").init_noise_std
     (unclipped,) = probe_rewards("push", action_stds=(noise,), num_envs=NUM_ENVS, steps=STEPS,
                                  only_positive_rewards=False)
     assert unclipped.task == pytest.approx(unclipped.task_unclipped, abs=1e-6)

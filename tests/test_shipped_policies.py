@@ -15,8 +15,8 @@ import pytest
 from newton_skate.checkpoints.files import expected_layout
 from newton_skate.checkpoints.relay_state import read_state
 from newton_skate.eval.evaluation import EvalArgs, run_evaluation
-from newton_skate.eval.protocols import GAIT_PROTOCOLS
 from newton_skate.relay.__main__ import main as relay_main
+from newton_skate.tasks import GAITS
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = sorted(p for p in (REPO / "policies").iterdir() if p.is_dir()) if (REPO / "policies").is_dir() else []
@@ -47,7 +47,7 @@ def test_shipped_policy_evaluates(folder, tmp_path):
     Push) at smoke size, its first protocol: writes finite metrics for every engine (6 s for pump on 2 loaded
     cores: not slow)."""
     gait = read_state(folder)["gait"]
-    protocol = GAIT_PROTOCOLS[gait][0]
+    protocol = GAITS[gait].protocols[0]
     out = run_evaluation(EvalArgs(gait=gait, checkpoint=str(folder), protocols=(protocol,), out_root=tmp_path,
                                   **SMOKE))
     text = (out / "metrics.json").read_text()

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from newton_skate.kernels import observations, rewards
 from newton_skate.kernels.amp import AMP_WINDOW_LENGTH
 from newton_skate.kernels.commands import CommandMode
 from newton_skate.kernels.curriculum import CurriculumSchedule
-
 from newton_skate.robot import t1
 from newton_skate.tasks import GAITS
 
@@ -45,25 +45,25 @@ def _doc_weights() -> dict[str, dict[str, float]]:
 def test_fields_keys_and_doc_headings_agree(gait):
     cfg = GAITS[gait]()
     fields = tuple(f.name for f in dataclasses.fields(cfg.rewards))
-    keys = rewards.term_keys(rewards.GAIT_TERMS[gait])
+    keys = rewards.term_keys({"pump": rewards.PUMP_GLIDE_TERMS, "push": rewards.PUSH_GLIDE_TERMS}[gait])
     headings = _doc_headings()
-    assert fields == keys
+    assert fields == keys == rewards.term_keys(rewards.terms_of(cfg.rewards))
     assert tuple(h for h in headings if h in keys) == keys, "docs/rewards.md headings out of the kernel's order"
     assert len(set(headings)) == len(headings)
 
 
 def test_doc_headings_are_exactly_the_union_of_keys():
-    union = {k for terms in rewards.GAIT_TERMS.values() for k in rewards.term_keys(terms)}
-    assert set(_doc_headings()) == union
+    union = {f.name for entry in GAITS.values() for f in dataclasses.fields(entry().rewards)}
+    assert set(_doc_headings()) == union == set(rewards.TERMS_BY_KEY)
 
 
 @pytest.mark.parametrize("gait", sorted(GAITS))
 def test_weights_match_the_doc_table(gait):
     cfg = GAITS[gait]()
     table = _doc_weights()
-    for key in rewards.term_keys(rewards.GAIT_TERMS[gait]):
+    for key in rewards.term_keys(rewards.terms_of(cfg.rewards)):
         assert table[key][gait] == pytest.approx(getattr(cfg.rewards, key)), key
-    assert {k for k, row in table.items() if gait in row} == set(rewards.term_keys(rewards.GAIT_TERMS[gait]))
+    assert {k for k, row in table.items() if gait in row} == set(rewards.term_keys(rewards.terms_of(cfg.rewards)))
 
 
 @pytest.mark.parametrize("gait", sorted(GAITS))
@@ -88,7 +88,7 @@ def test_config_values_are_consistent(gait):
     assert (cfg.amp.c_amp, cfg.amp.eta, cfg.amp.lambda_gp) == (2.0, 0.4, 10.0)
     assert cfg.amp.motion_file == f"data/motions/{gait}_glide.npz"
     assert AMP_WINDOW_LENGTH == 5
-    keys = rewards.term_keys(rewards.GAIT_TERMS[gait])
+    keys = rewards.term_keys(rewards.terms_of(cfg.rewards))
     CurriculumSchedule.build(cfg.curricula, keys)  # raises on an unknown key
     assert cfg.rewards.survival > 0.0
     assert set(dataclasses.asdict(cfg.reward_params)) == set(rewards.REWARD_PARAM_FIELDS)

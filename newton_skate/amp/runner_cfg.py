@@ -183,7 +183,7 @@ class AMPRunnerCfg:
     """Everything ``OnPolicyRunner`` needs besides the env, for one gait."""
 
     experiment_name: str
-    """Log folder name under ``logs/``."""
+    """rsl-rl's experiment name (the gait's ``GaitEntry.experiment_name``)."""
     amp: AMPCfg
     """AMP block (weights differ per gait)."""
     ppo: PPOCfg = field(default_factory=PPOCfg)
@@ -204,12 +204,13 @@ class AMPRunnerCfg:
     actor_hidden_dims: tuple[int, ...] = (512, 256, 128)
     critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
     activation: str = "elu"
-    init_noise_std: float = 0.15
+    init_noise_std: float
     """Initial std of the Gaussian action distribution, in units of the gait's action ranges. Chosen by the first
     episode's length under that noise alone (``python -m newton_skate.analysis.start_probes --probe noise``, 32 CPU
     worlds, 2026-12-16): Pump 0.5 → 0.79 s, 0.25 → 1.31 s, 0.15 → 2.51 s, 0.1 → no fall in 3 s; Push (centred,
     trackable starts) 0.5 → 0.69 s, 0.15 → 1.18 s, 0.1 → 2.22 s, 0.07 → 2.76 s. Pump 0.15 and Push 0.1 are both
-    ~0.05 rad on the legs (their ranges differ), like the ≈0.05 of public AMP codes (docs/decisions.md)."""
+    ~0.05 rad on the legs (their ranges differ), like the ≈0.05 of public AMP codes (docs/decisions.md). The gait's
+    value is its registry entry's (``GaitEntry.init_noise_std``)."""
     init_noise_std_range_fraction: float | None = 0.02
     """If set: the initial std of each joint is this fraction of the joint's range (upper - lower) [rad], divided by
     the gait's action range of that joint (``init_noise_std`` is then unused); a std in the anchors' units (MimicKit,
@@ -246,33 +247,22 @@ def initial_action_std(cfg: AMPRunnerCfg, action_scale) -> list[float]:
     return [cfg.init_noise_std_range_fraction * r / s for r, s in zip(ranges, scale, strict=True)]
 
 
-def pump_glide_runner_cfg(task: SkateTaskCfg | None = None) -> AMPRunnerCfg:
-    """Return a fresh learner config for Pump Glide; AMP constants from ``task`` (default: ``pump_glide_cfg()``)."""
-    if task is None:
-        from newton_skate.tasks.pump_glide import pump_glide_cfg
+def amp_runner_cfg(task: SkateTaskCfg | str) -> AMPRunnerCfg:
+    """Return a fresh learner config for a gait config (a gait name: its default config).
 
-        task = pump_glide_cfg()
-    _check_gait(task, "pump")
-    return AMPRunnerCfg(experiment_name="t1_pump_glide", amp=AMPCfg.from_task(task.amp))
+    The AMP constants come from the config's ``amp`` block; the experiment name and the initial std from the gait's
+    registry entry (``newton_skate.tasks.GAITS``), so a registered gait needs no learner code of its own.
+    """
+    from newton_skate.tasks import GAITS, gait_entry
 
-
-def push_glide_runner_cfg(task: SkateTaskCfg | None = None) -> AMPRunnerCfg:
-    """Return a fresh learner config for Push Glide; AMP constants from ``task`` (default: ``push_glide_cfg()``)."""
-    if task is None:
-        from newton_skate.tasks.push_glide import push_glide_cfg
-
-        task = push_glide_cfg()
-    _check_gait(task, "push")
-    return AMPRunnerCfg(experiment_name="t1_push_glide", amp=AMPCfg.from_task(task.amp), init_noise_std=0.1)
-
-
-def _check_gait(task: SkateTaskCfg, gait: str) -> None:
-    if task.gait != gait:
-        raise ValueError(f"the {gait} learner config needs the {gait} gait config, got gait {task.gait!r}")
-
-
-RUNNER_CFGS = {"pump": pump_glide_runner_cfg, "push": push_glide_runner_cfg}
-"""Gait name (as in ``newton_skate.tasks.GAITS``) -> learner config factory."""
+    if isinstance(task, str):
+        task = gait_entry(task)()
+    entry = GAITS.get(task.gait)
+    if entry is None:
+        raise ValueError(f"gait {task.gait!r} of the config is not registered (newton_skate.tasks.GAITS: "
+                         f"{', '.join(GAITS)})")
+    return AMPRunnerCfg(experiment_name=entry.experiment_name, amp=AMPCfg.from_task(task.amp),
+                        init_noise_std=entry.init_noise_std)
 
 
 def build_train_cfg(cfg: AMPRunnerCfg, action_scale=None) -> dict[str, Any]:

@@ -98,17 +98,18 @@ def _probe(env, disc, cfg, action_std: float, steps: int, generator: torch.Gener
 
 def main(argv: list[str] | None = None) -> None:
     """Print the probe for zero actions and for the initial exploration noise."""
-    from newton_skate.amp.runner_cfg import RUNNER_CFGS
+    from newton_skate.amp.runner_cfg import amp_runner_cfg
+    from newton_skate.tasks import GAITS
 
     parser = argparse.ArgumentParser(prog="python -m newton_skate.analysis.reward_probe",
                                      description=__doc__.split("\n")[0])
-    parser.add_argument("--gait", choices=("pump", "push"), required=True)
+    parser.add_argument("--gait", choices=tuple(GAITS), required=True)
     parser.add_argument("--num-envs", type=int, default=32)
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--action-std", type=float, nargs="*", default=None,
                         help="action noise stds to probe (default: 0 and the actor's initial std)")
     args = parser.parse_args(argv)
-    stds = args.action_std if args.action_std else [0.0, RUNNER_CFGS[args.gait]().init_noise_std]
+    stds = args.action_std if args.action_std else [0.0, amp_runner_cfg(args.gait).init_noise_std]
     for result in probe_rewards(args.gait, action_stds=tuple(stds), num_envs=args.num_envs, steps=args.steps):
         print(" ".join(f"{k}={v:.4f}" if isinstance(v, float) else f"{k}={v}"
                        for k, v in dataclasses.asdict(result).items()), flush=True)

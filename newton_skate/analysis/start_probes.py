@@ -205,12 +205,12 @@ def _probe_std(gait: str, args) -> float | list[float]:
     """The noise probe's std: ``--action-std``, else ``--std-fraction`` of each joint's range, else the actor's."""
     import dataclasses as dc
 
-    from newton_skate.amp.runner_cfg import RUNNER_CFGS, initial_action_std
+    from newton_skate.amp.runner_cfg import amp_runner_cfg, initial_action_std
     from newton_skate.tasks import GAITS
 
     if args.action_std is not None:
         return args.action_std
-    learner = RUNNER_CFGS[gait]()
+    learner = amp_runner_cfg(gait)
     if args.std_fraction is not None:
         learner = dc.replace(learner, init_noise_std_range_fraction=args.std_fraction)
     std = initial_action_std(learner, GAITS[gait]().actions.action_scale)
@@ -218,11 +218,12 @@ def _probe_std(gait: str, args) -> float | list[float]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print the three probes of one or both gaits, one line each."""
+    """Print the three probes of one or more gaits, one line each."""
+    from newton_skate.tasks import GAITS
 
     parser = argparse.ArgumentParser(prog="python -m newton_skate.analysis.start_probes",
                                      description=__doc__.split("\n")[0])
-    parser.add_argument("--gait", choices=("pump", "push"), nargs="+", default=["pump", "push"])
+    parser.add_argument("--gait", choices=tuple(GAITS), nargs="+", default=list(GAITS))
     parser.add_argument("--num-envs", type=int, default=32)
     parser.add_argument("--probe", choices=("zero_action", "open_loop", "noise"), nargs="+",
                         default=["zero_action", "open_loop", "noise"])

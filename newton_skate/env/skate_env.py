@@ -117,7 +117,7 @@ class SkateEnv(VecEnv):
         """Replay the whole device part of ``step`` as one CUDA graph (captured at the first step)."""
         self._graph = None
 
-        self.terms = rewards.GAIT_TERMS[cfg.gait]
+        self.terms = rewards.terms_of(cfg.rewards)
         self.term_keys = rewards.term_keys(self.terms)
         self.buf = EnvBuffers(num_envs, len(self.term_keys), cfg.observations.history_length, self.wp_device)
         self._build_kernel_inputs()
@@ -269,7 +269,7 @@ class SkateEnv(VecEnv):
         self._forward_distance = wp.zeros(self.num_envs, dtype=float, device=dev)
         """Per world: forward distance [m] travelled since its reset (``Motion/episode_forward_distance``)."""
         self._track_term = self.term_keys.index("track_lin_vel_x_exp")
-        self._track_weight = float(getattr(self.cfg.rewards, "track_lin_vel_x_exp"))
+        self._track_weight = float(self.cfg.rewards.track_lin_vel_x_exp)
         self._log_values_t = wp.to_torch(self._log_values)
         self._curriculum_terms = wp.array(
             np.array([self.term_keys.index(e.key) for e in self.cfg.curricula] or [0], dtype=np.int32),

@@ -30,17 +30,19 @@ import tyro
 
 from newton_skate import REPO_ROOT
 from newton_skate.cli import default_hint
-from newton_skate.eval.protocols import GAIT_PROTOCOLS, PROTOCOLS, ProtocolName, ProtocolOptions
+from newton_skate.eval.protocols import PROTOCOLS, ProtocolName, ProtocolOptions
+from newton_skate.tasks import GAITS, Gait
 
 CPU_DEFAULT_TRIALS = 1
 """Trials per command / grid cell on a CPU unless ``--full`` or ``--trials`` (the protocols' own: 64 or 16)."""
 CPU_DEFAULT_TIME_SCALE = 0.25
 """Duration scale on a CPU unless ``--full`` or ``--time-scale`` (1 on a GPU)."""
 PROTOCOLS_HELP = "Protocols to run, of this gait: " + "; ".join(
-    f"{' '.join(names)} ({gait})" for gait, names in GAIT_PROTOCOLS.items()) + "."
+    f"{' '.join(entry.protocols)} ({gait})" for gait, entry in GAITS.items()) + "."
 """``--protocols`` help: the choices, per gait (another gait's protocol is refused)."""
-DEFAULT_ENGINES = {"pump": "newton", "push": "mujoco"}
-"""Push Glide's velocity table is the paper's MuJoCo test (Sec. V)."""
+ENGINES_HINT = ", ".join(f"{entry.eval_engine} for {gait}" for gait, entry in GAITS.items())
+"""``--engine`` default, per gait (``GaitEntry.eval_engine``: Push Glide's velocity table is the paper's MuJoCo test,
+Sec. V)."""
 EVAL_EXAMPLES = """\
 examples:
   python evaluate.py --gait pump                                          # untrained, CPU smoke size
@@ -54,12 +56,12 @@ examples:
 class EvalArgs:
     """Options of ``python evaluate.py``."""
 
-    gait: Literal["pump", "push"]
+    gait: Gait
     """Which gait's policy and protocols."""
     checkpoint: Annotated[str | None, default_hint("an untrained policy", "PATH")] = None
     """logs/<gait>/<run>/model_<it>.pt, its run folder (its latest checkpoint), a relay folder policies/<gait>, or
     ``untrained`` (a freshly initialised policy)."""
-    engine: Annotated[Literal["newton", "mujoco"] | None, default_hint("mujoco for push, newton for pump",
+    engine: Annotated[Literal["newton", "mujoco"] | None, default_hint(ENGINES_HINT,
                                                                       "{newton,mujoco}")] = None
     """``newton``: the Newton env only; ``mujoco``: also the exported ONNX policy in MuJoCo (sim2sim), both
     reported (the paper's Push Glide table is its MuJoCo test)."""
@@ -110,15 +112,16 @@ def resolve_protocols(args: EvalArgs) -> tuple[str, ...]:
     """The protocols to run, validated against the registry."""
     from newton_skate.cli import CliError
 
-    names = args.protocols or GAIT_PROTOCOLS[args.gait]
+    own = GAITS[args.gait].protocols
+    names = args.protocols or own
     unknown = [n for n in names if n not in PROTOCOLS]  # EvalArgs built in code; tyro checks the command line
     if unknown:
         raise CliError(f"--protocols: unknown protocol(s) {unknown}; choose from {sorted(PROTOCOLS)}")
     # another gait's protocol would fail only after its engine was built and run (28 s on a CPU)
-    foreign = [n for n in names if n not in GAIT_PROTOCOLS[args.gait]]
+    foreign = [n for n in names if n not in own]
     if foreign:
         raise CliError(f"--protocols {' '.join(foreign)}: not a protocol of the {args.gait} gait; choose from "
-                       f"{', '.join(GAIT_PROTOCOLS[args.gait])}")
+                       f"{', '.join(own)}")
     return tuple(names)
 
 
@@ -159,7 +162,7 @@ def plan_evaluation(args: EvalArgs) -> EvalPlan:
     small = device == "cpu" and not args.full
     trials = CPU_DEFAULT_TRIALS if small and args.trials is None else args.trials
     time_scale = args.time_scale if args.time_scale is not None else CPU_DEFAULT_TIME_SCALE if small else 1.0
-    engine = args.engine or DEFAULT_ENGINES[args.gait]
+    engine = args.engine or GAITS[args.gait].eval_engine
     out_dir = Path(args.out_root) / args.gait / (args.run_name or default_run_name(checkpoint))
     return EvalPlan(protocols=names, checkpoint=checkpoint, engine=engine, device=device, wheel_model=wheel_model,
                     trials=trials, time_scale=time_scale, out_dir=out_dir,
@@ -236,8 +239,6 @@ def _run_engine(engine, names: tuple[str, ...], options: ProtocolOptions, result
 def _mujoco_engine(args: EvalArgs, plan: EvalPlan, newton, out_dir: Path):
     from newton_skate.amp.export import export_policy
     from newton_skate.eval.mujoco_runner import MujocoEngine, TerminationSpec
-    from newton_skate.tasks import GAITS
-
     exported = export_policy(newton.runner, out_dir / "policy", newton.contract)
     t = GAITS[args.gait](evaluation=True).terminations
     spec = TerminationSpec(min_base_height=t.min_base_height, max_tilt=t.max_tilt,

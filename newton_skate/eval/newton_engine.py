@@ -64,7 +64,7 @@ class NewtonEngine:
         """Build the rsl-rl runner on ``env`` once and take its inference policy (checkpoint actor if given)."""
         if self.policy is not None:
             return
-        from newton_skate.amp.runner_cfg import RUNNER_CFGS, build_train_cfg
+        from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
         from newton_skate.checkpoints.runner import ResumableRunner
         from newton_skate.cli import library_output_hidden
         from newton_skate.env.contract import policy_contract
@@ -72,7 +72,7 @@ class NewtonEngine:
         torch.manual_seed(self.seed)  # the untrained policy's initial weights
         self.contract = policy_contract(env)
         with library_output_hidden():  # rsl-rl prints both networks (30 lines) when it builds them
-            runner = ResumableRunner(env, build_train_cfg(RUNNER_CFGS[self.gait]()), log_dir=None,
+            runner = ResumableRunner(env, build_train_cfg(amp_runner_cfg(self.gait)), log_dir=None,
                                      device=env.device, contract=self.contract)
         if self.checkpoint is not None:
             runner.load_checked(self.checkpoint, load_cfg={"actor": True})

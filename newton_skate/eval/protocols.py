@@ -355,9 +355,4 @@ PROTOCOLS: dict[ProtocolName, Callable[[Engine, ProtocolOptions], dict]] = {
     "robustness": robustness,
 }
 """Protocol name → function(engine, options) → metrics dict."""
-GAIT_PROTOCOLS: dict[str, tuple[ProtocolName, ...]] = {
-    "pump": ("pump-sweep", "pump-long-horizon", "robustness"),
-    "push": ("push-velocity", "push-support", "robustness"),
-}
-"""The protocols of each gait (``evaluate.py`` runs them by default and refuses the other gait's)."""
 assert set(get_args(ProtocolName)) == set(PROTOCOLS), "ProtocolName and PROTOCOLS list different protocols"

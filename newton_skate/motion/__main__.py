@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
 
 import tyro
 
@@ -14,8 +13,7 @@ from newton_skate.motion.process import ProcessSettings, format_report, process_
 from newton_skate.motion.stats import write_stats
 from newton_skate.motion.synth import SYNTHESIZERS
 from newton_skate.motion.view import load_any_clip, record_clip
-
-Gait = Literal["pump", "push"]
+from newton_skate.tasks import Gait
 
 
 def synth(gait: Gait, out: Path) -> None:
@@ -44,7 +42,7 @@ class BuildArgs:
     with_synth: bool = False
     """With --source: mix the imported clips with the synthesized sessions in one dataset."""
     out: Path | None = None
-    """Dataset path; default data/motions/{pump,push}_glide.npz."""
+    """Dataset path; default the gait config's amp.motion_file."""
     drop_joints: tuple[str, ...] = ()
     """Joints of --source that are not T1 joints, to ignore."""
     fill_missing: tuple[str, ...] = ()
@@ -95,7 +93,7 @@ def stats(gait: Gait, dataset: Path | None = None, out_dir: Path | None = None, 
 
     Args:
         gait: Which gait's command distribution and env to compare against.
-        dataset: Dataset file; default data/motions/{pump,push}_glide.npz.
+        dataset: Dataset file; default the gait config's amp.motion_file.
         out_dir: Folder of motion_stats_<gait>.{json,md} and figures/motion_speed_<gait>.png; default docs/.
         rollout_worlds: Worlds of the zero-action default-crouch rollout (CPU).
         rollout_steps: Its control steps (0 skips the crouch probe; otherwise more than 5).

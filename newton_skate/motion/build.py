@@ -10,7 +10,8 @@ two clips.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,7 @@ from newton_skate.motion.sessions import (
     synthesize_pump_session,
     synthesize_push_session,
 )
-from newton_skate.motion.synth import SYNTHESIZERS
+from newton_skate.tasks import pump_glide, push_glide
 
 PUMP_SESSIONS: tuple[tuple[tuple[tuple[float, float], ...], float], ...] = (
     # (plateaus (speed m/s, hold s), peak acceleration m/s²); dense below 0.3 m/s, every one starts and ends
@@ -47,31 +48,59 @@ DATASET_SEED = 2026
 """Seed of the first session's variation; session k uses DATASET_SEED + k (mirrors reuse their original's)."""
 
 
+def _pump_sessions() -> list[PumpSessionParams]:
+    return [PumpSessionParams(profile=SpeedProfile(plateaus=plateaus, accel=accel),
+                              variation=Variation(seed=DATASET_SEED + k))
+            for k, (plateaus, accel) in enumerate(PUMP_SESSIONS)]
+
+
+def _push_sessions() -> list[PushSessionParams]:
+    return [PushSessionParams(profile=SpeedProfile(plateaus=plateaus, accel=accel),
+                              variation=Variation(seed=DATASET_SEED + k), first_side=k % 2)
+            for k, (plateaus, accel) in enumerate(PUSH_SESSIONS)]
+
+
+@dataclass(frozen=True, kw_only=True)
+class DatasetRecipe:
+    """How a gait's committed dataset is synthesized: its sessions, their synthesizer, whether each is mirrored."""
+
+    sessions: Callable[[], list]
+    """Synthesis parameters of every session."""
+    synthesize: Callable[..., MotionClip]
+    """Session parameters → clip."""
+    mirrored: bool
+    """Also ship each session mirrored left/right (an alternating gait has two sides)."""
+
+
+DATASET_RECIPES = {
+    pump_glide.NAME: DatasetRecipe(sessions=_pump_sessions, synthesize=synthesize_pump_session, mirrored=False),
+    push_glide.NAME: DatasetRecipe(sessions=_push_sessions, synthesize=synthesize_push_session, mirrored=True),
+}
+"""Gait key → dataset recipe (code, not configuration: tests/tasks/test_registry.py checks the keys are exactly
+``newton_skate.tasks.GAITS``'s)."""
+
+
+def _recipe(gait: str) -> DatasetRecipe:
+    if gait not in DATASET_RECIPES:
+        raise KeyError(f"unknown gait {gait!r}; choose one of {sorted(DATASET_RECIPES)}")
+    return DATASET_RECIPES[gait]
+
+
 def session_params(gait: str) -> list[PumpSessionParams | PushSessionParams]:
     """Synthesis parameters of every session of the committed dataset of ``gait``."""
-    if gait == "pump":
-        return [PumpSessionParams(profile=SpeedProfile(plateaus=plateaus, accel=accel),
-                                  variation=Variation(seed=DATASET_SEED + k))
-                for k, (plateaus, accel) in enumerate(PUMP_SESSIONS)]
-    if gait == "push":
-        return [PushSessionParams(profile=SpeedProfile(plateaus=plateaus, accel=accel),
-                                  variation=Variation(seed=DATASET_SEED + k), first_side=k % 2)
-                for k, (plateaus, accel) in enumerate(PUSH_SESSIONS)]
-    raise KeyError(f"unknown gait {gait!r}; choose one of {sorted(SYNTHESIZERS)}")
+    return _recipe(gait).sessions()
 
 
 def synthesized_clips(gait: str) -> list[MotionClip]:
     """Synthesize the sessions of the committed dataset of ``gait`` (Push: each also mirrored left/right)."""
+    recipe = _recipe(gait)
     clips = []
-    for params in session_params(gait):
+    for params in recipe.sessions():
         plateaus = ", ".join(f"{v:g}/{h:g}s" for v, h in params.profile.plateaus)
-        if isinstance(params, PumpSessionParams):
-            clip = synthesize_pump_session(params)
-        else:
-            clip = synthesize_push_session(params)
+        clip = recipe.synthesize(params)
         clip.source = f"synth:{gait}-session(seed={params.variation.seed}, accel={params.profile.accel:g}, {plateaus})"
         clips.append(clip)
-        if gait == "push":
+        if recipe.mirrored:
             clips.append(mirror_clip(clip))
     return clips
 

@@ -42,15 +42,13 @@ if TYPE_CHECKING:  # processing needs scipy; loading a dataset for training does
     from newton_skate.motion.process import ProcessedMotion
 
 DATASET_VERSION = 1
-GAIT_FILES = {"pump": "pump_glide", "push": "push_glide"}
-"""Gait key → dataset file stem under ``data/motions``."""
 
 
 def default_dataset_path(gait: str) -> Path:
-    """Return ``data/motions/<gait file>.npz`` for a gait key (``pump`` / ``push``)."""
-    if gait not in GAIT_FILES:
-        raise KeyError(f"unknown gait {gait!r}; choose one of {sorted(GAIT_FILES)}")
-    return MOTION_DIR / f"{GAIT_FILES[gait]}.npz"
+    """Return ``data/motions/<stem>.npz`` of a registered gait (the file its config's ``amp.motion_file`` names)."""
+    from newton_skate.tasks import gait_entry
+
+    return MOTION_DIR / f"{gait_entry(gait).dataset_stem}.npz"
 
 
 def amp_arrays(motion: ProcessedMotion, *, device: str = "cpu") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -115,7 +113,9 @@ class MotionDataset:
         if not path.is_absolute() and not path.exists() and (REPO_ROOT / path).exists():
             path = REPO_ROOT / path
         if not path.is_file():
-            gait = next((g for g, stem in GAIT_FILES.items() if stem == path.stem), "pump|push")
+            from newton_skate.tasks import GAITS
+
+            gait = next((g for g, entry in GAITS.items() if entry.dataset_stem == path.stem), "|".join(GAITS))
             raise FileNotFoundError(f"motion dataset {path} not found; build it with "
                                     f"`python -m newton_skate.motion build --gait {gait}`")
         with np.load(path, allow_pickle=False) as data:

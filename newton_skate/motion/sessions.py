@@ -46,6 +46,7 @@ from newton_skate.motion.profile import SpeedProfile, Variation, lookup, smooth_
 from newton_skate.motion.synth import _hermite, _min_jerk, _solve, _Targets, nominal_joint_pos
 from newton_skate.robot import t1
 from newton_skate.robot.skate import SkateParams
+from newton_skate.tasks import pump_glide, push_glide
 
 SESSION_IK = IKSettings(limit_fraction=0.9)
 """Sessions keep the legs inside the env's soft joint limits (0.9 of each range); the residual is reported."""
@@ -156,7 +157,7 @@ def synthesize_pump_session(params: PumpSessionParams, *, skate: SkateParams | N
     arms = _arm_targets(noise, var, lookup(v, p.arm_swing) * amp_scale * np.sin(phase), symmetric=True)
     targets = _Targets(trunk, _trunk_rotation(pitch, roll, trunk_yaw), feet, yaw, arms)
     q_nominal = nominal_joint_pos(p.knee_bend, float(np.mean(pitch)))
-    meta = {"gait": "pump", "profile": str(p.profile.plateaus), "seed": str(var.seed)}
+    meta = {"gait": pump_glide.NAME, "profile": str(p.profile.plateaus), "seed": str(var.seed)}
     return _solve(targets, q_nominal, p.fps, "synth:pump-session", meta, settings=SESSION_IK,
                   foot_weight=SESSION_FOOT_WEIGHT)
 
@@ -347,7 +348,7 @@ def synthesize_push_session(params: PushSessionParams, *, skate: SkateParams | N
     arms = _arm_targets(noise, var, swing, symmetric=False)
     targets = _Targets(trunk, _trunk_rotation(pitch, roll, trunk_yaw), feet, np.stack(yaws, axis=1), arms)
     q_nominal = nominal_joint_pos(p.knee_bend, float(np.mean(pitch)))
-    meta = {"gait": "push", "profile": str(p.profile.plateaus), "seed": str(var.seed)}
+    meta = {"gait": push_glide.NAME, "profile": str(p.profile.plateaus), "seed": str(var.seed)}
     return _solve(targets, q_nominal, p.fps, "synth:push-session", meta, settings=SESSION_IK,
                   foot_weight=SESSION_FOOT_WEIGHT)
 

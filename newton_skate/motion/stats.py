@@ -36,8 +36,6 @@ from newton_skate import REPO_ROOT
 from newton_skate.motion.dataset import default_dataset_path, forward_speed
 from newton_skate.robot import t1
 
-BIN_WIDTH = {"pump": 0.05, "push": 0.1}
-"""Histogram bin width per gait [m/s]."""
 STANDING_SPEED = 0.05
 """Frames slower than this count as standing [m/s]."""
 
@@ -219,7 +217,7 @@ def dataset_stats(gait: str, path: str | Path | None = None, *, crouch: np.ndarr
         window_end, segment_ids = data["window_end"], data["segment_ids"]
         fps = float(data["fps"])
     low, high = GAITS[gait]().commands.lin_vel_x
-    width = BIN_WIDTH[gait]
+    width = GAITS[gait].speed_bin_width
     edges = np.round(np.arange(-width, high + 2.0 * width - 1e-9, width) - 0.5 * width, 6)
     counts, _ = np.histogram(np.clip(speed, edges[0], edges[-1] - 1e-9), bins=edges)
     gap, gap_at = largest_speed_gap(speed, 0.0, high)

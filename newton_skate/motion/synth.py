@@ -33,6 +33,7 @@ from newton_skate.motion.ik import IKSettings, PoseTask, solve_ik
 from newton_skate.motion.kinematics import center_of_mass, forward_kinematics
 from newton_skate.robot import t1
 from newton_skate.robot.skate import SkateParams
+from newton_skate.tasks import pump_glide, push_glide
 
 
 @dataclass(kw_only=True)
@@ -243,7 +244,7 @@ def synthesize_pump_glide(params: PumpGlideParams | None = None, *, skate: Skate
     time = np.arange(int(round(p.duration * p.fps)) + 1) / p.fps
     foot_z = skate.wheel_radius - skate.axle_z  # foot-link height with flat skates on the ground
     targets = _pump_targets(p, time, foot_z, height, x_off)
-    meta = {"gait": "pump", **{k: str(v) for k, v in dataclasses.asdict(p).items()}}
+    meta = {"gait": pump_glide.NAME, **{k: str(v) for k, v in dataclasses.asdict(p).items()}}
     return _solve(targets, q_nominal, p.fps, "synth:pump", meta)
 
 
@@ -256,11 +257,10 @@ def synthesize_push_glide(params: PushGlideParams | None = None, *, skate: Skate
     time = np.arange(int(round(p.duration * p.fps)) + 1) / p.fps
     foot_z = skate.wheel_radius - skate.axle_z
     targets = _push_targets(p, time, foot_z, height, x_off)
-    meta = {"gait": "push", **{k: str(v) for k, v in dataclasses.asdict(p).items()}}
+    meta = {"gait": push_glide.NAME, **{k: str(v) for k, v in dataclasses.asdict(p).items()}}
     return _solve(targets, q_nominal, p.fps, "synth:push", meta)
 
 
-SYNTHESIZERS = {"pump": synthesize_pump_glide, "push": synthesize_push_glide}
-"""Gait key → synthesizer; keys match ``newton_skate.tasks.GAITS``."""
-SYNTH_PARAMS = {"pump": PumpGlideParams, "push": PushGlideParams}
-"""Gait key → parameter dataclass."""
+SYNTHESIZERS = {pump_glide.NAME: synthesize_pump_glide, push_glide.NAME: synthesize_push_glide}
+"""Gait key → synthesizer (code, not configuration: tests/tasks/test_registry.py checks the keys are exactly
+``newton_skate.tasks.GAITS``'s)."""

@@ -16,6 +16,8 @@ import json
 import sys
 from pathlib import Path
 
+from newton_skate.tasks import GAITS
+
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run one relay command; errors print one line and return 2."""
@@ -24,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     h = sub.add_parser("handover", help="hand a training chunk over to policies/<gait>")
     h.add_argument("--run", type=Path, required=True, help="the chunk's train.py folder, logs/<gait>/<run>")
     h.add_argument("--out", type=Path, required=True, help="the relay folder, policies/<gait>")
-    h.add_argument("--gait", choices=("pump", "push"), help="checked against the run's gait")
+    h.add_argument("--gait", choices=tuple(GAITS), help="checked against the run's gait")
     h.add_argument("--gpu-minutes", type=float, help="this chunk's GPU wall clock [min] (default: measured)")
     h.add_argument("--checkpoint", type=Path, help="default: the run's last model_<it>.pt")
     h.add_argument("--device", help="evaluation device (default: the run's)")
@@ -38,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--json", action="store_true", help="one JSON document: the state and every progress.csv column")
     e = sub.add_parser("evaluate", help="run the hand-over evaluation on a relay folder or checkpoint")
     e.add_argument("path", type=Path, nargs="?", help="relay folder, state.pt or model_<it>.pt; omit: untrained")
-    e.add_argument("--gait", choices=("pump", "push"))
+    e.add_argument("--gait", choices=tuple(GAITS))
     e.add_argument("--device", default=None)
     e.add_argument("--trials", type=int, default=16)
     e.add_argument("--time-scale", type=float, default=1.0)
@@ -57,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     u.add_argument("cache_dir", type=Path)
     c = sub.add_parser("check", help="exit 0 if a relay state can be resumed by this code, 3 if its layout differs")
     c.add_argument("path", type=Path)
-    c.add_argument("--gait", choices=("pump", "push"), required=True)
+    c.add_argument("--gait", choices=tuple(GAITS), required=True)
     a = sub.add_parser("apply", help="unpack what benchmarks/gpu_relay.sh returned into this checkout")
     a.add_argument("files_at", type=Path, help="the folder the GPU command's $OUT files came back to")
     a.add_argument("--repo", type=Path, default=Path("."), help="checkout root (default: .)")

@@ -44,9 +44,10 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
     "trials", "time_scale", "wall_s", "engine"}`` (``engine`` is the ``NewtonEngine`` itself, for the export).
     """
     from newton_skate.eval.newton_engine import NewtonEngine
+    from newton_skate.tasks import GAITS
 
-    if gait not in ("pump", "push"):
-        raise ValueError(f"unknown gait {gait!r}; choose pump or push")
+    if gait not in GAITS:
+        raise ValueError(f"unknown gait {gait!r}; choose one of {', '.join(GAITS)}")
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
     if not (math.isfinite(time_scale) and time_scale > 0):
@@ -57,7 +58,7 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
                               device=device, seed=seed, record_dir=None, progress=False)
     options = ProtocolOptions(trials=trials, time_scale=time_scale, seed=seed, record_worlds=0)
     plan = speed_step_plan(f"{gait}-handover", HANDOVER_COMMANDS, trials, options)
-    delay = STABILISE_TIME if gait == "pump" else STABILISE_TIME + PUSH_STABLE_DELAY
+    delay = STABILISE_TIME + (PUSH_STABLE_DELAY if GAITS[gait].handover_steady_delay else 0.0)
     result = _velocity_protocol(engine, plan, HANDOVER_COMMANDS, trials, delay * time_scale, options)
     per_command = {}
     for key, stats in result["per_command"].items():
@@ -75,8 +76,11 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
 
 
 def evaluation_columns(gait: str, evaluation: dict) -> dict[str, float]:
-    """Flatten a hand-over evaluation into progress.csv columns (``pump``: completion; ``push``: survival)."""
-    first = "completion" if gait == "pump" else "survival"
+    """Flatten a hand-over evaluation into progress.csv columns (``eval_<GaitEntry.handover_headline>_<command>``:
+    Pump's completion, Push's survival)."""
+    from newton_skate.tasks import GAITS
+
+    first = GAITS[gait].handover_headline
     row = {}
     for key, stats in evaluation["per_command"].items():
         row[f"eval_{first}_{key}"] = stats["completion_rate"]

@@ -254,7 +254,7 @@ class SkateTaskCfg:
     """Fields every gait has; the gait subclasses add their reward table."""
 
     gait: str
-    """Registry name ("pump" or "push")."""
+    """Registry name (a ``newton_skate.tasks.GAITS`` key; each gait module's ``NAME``)."""
     episode_length: float = 12.0
     """[s]"""
     reward_params: RewardParamsCfg = field(default_factory=RewardParamsCfg)

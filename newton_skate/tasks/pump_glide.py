@@ -18,6 +18,9 @@ from newton_skate.tasks.common import (
     make_evaluation,
 )
 
+NAME = "pump"
+"""Registry key of this gait (``GAITS``, ``--gait``, ``cfg.gait``); tables keyed by gait use this constant."""
+
 
 PUMP_ACTION_RANGES: tuple[float, ...] = (
     0.25, 0.1, 0.1, 0.1, 0.25, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
@@ -57,7 +60,7 @@ class PumpGlideRewardWeights:
 class PumpGlideCfg(SkateTaskCfg):
     """Pump Glide task: 12 s episodes with one hold-move-stop speed profile."""
 
-    gait: str = "pump"
+    gait: str = NAME
     rewards: PumpGlideRewardWeights = field(default_factory=PumpGlideRewardWeights)
 
 

@@ -20,6 +20,9 @@ from newton_skate.tasks.common import (
     make_evaluation,
 )
 
+NAME = "push"
+"""Registry key of this gait (``GAITS``, ``--gait``, ``cfg.gait``); tables keyed by gait use this constant."""
+
 
 PUSH_ACTION_RANGES: tuple[float, ...] = (
     0.6, 0.1, 0.1, 0.1, 0.6, 0.1, 0.1, 0.1,  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right
@@ -87,7 +90,7 @@ def push_glide_curricula() -> tuple[CurriculumEntry, ...]:
 class PushGlideCfg(SkateTaskCfg):
     """Push Glide task: commands resampled every 12 s in 20 s episodes."""
 
-    gait: str = "push"
+    gait: str = NAME
     rewards: PushGlideRewardWeights = field(default_factory=PushGlideRewardWeights)
 
 

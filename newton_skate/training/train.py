@@ -108,7 +108,7 @@ def check_train_args(args) -> None:
 def resolve_overrides(args) -> list[str]:
     """The run's ``--set`` list: a resumed run's stored overrides, then the given ones (a key given again takes its
     new value); each is checked against fresh configs here, before anything is built."""
-    from newton_skate.amp.runner_cfg import RUNNER_CFGS
+    from newton_skate.amp.runner_cfg import amp_runner_cfg
     from newton_skate.checkpoints.files import stored_overrides
     from newton_skate.tasks import GAITS
     from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override
@@ -117,7 +117,7 @@ def resolve_overrides(args) -> list[str]:
     texts = merge_overrides(stored, getattr(args, "overrides", ()))
     overrides = [parse_override(text) for text in texts]
     env_cfg = apply_overrides(GAITS[args.gait](), overrides, tree="env")
-    apply_overrides(RUNNER_CFGS[args.gait](env_cfg), overrides, tree="learner")
+    apply_overrides(amp_runner_cfg(env_cfg), overrides, tree="learner")
     return texts
 
 
@@ -144,7 +144,7 @@ def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--
 
 def build_run(args: TrainArgs):
     """Create (env, runner, dataset, log_dir) for ``args``; every input is validated with a clear message."""
-    from newton_skate.amp.runner_cfg import RUNNER_CFGS, build_train_cfg
+    from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
     from newton_skate.checkpoints.runner import ResumableRunner
     from newton_skate.env.contract import policy_contract
     from newton_skate.env.skate_env import SkateEnv
@@ -172,7 +172,7 @@ def build_run(args: TrainArgs):
     motion_path = args.motion_file or (REPO_ROOT / env_cfg.amp.motion_file)
     dataset = MotionDataset(motion_path, device=device, seed=args.seed + rank)
 
-    learner = RUNNER_CFGS[args.gait](env_cfg)  # AMP constants from the gait config's amp block
+    learner = amp_runner_cfg(env_cfg)  # AMP constants from the gait config's amp block
     learner.seed = args.seed + rank
     learner.logger = args.logger
     if args.max_iterations is not None:

@@ -20,6 +20,7 @@ import tyro
 from newton_skate import REPO_ROOT
 from newton_skate.amp.runner_cfg import AMPCfg, AMPRunnerCfg
 from newton_skate.cli import default_hint
+from newton_skate.tasks import Gait
 
 GPU_DEFAULT_ENVS = 4096
 CPU_DEFAULT_ENVS = 64
@@ -45,7 +46,7 @@ def _amp_default(name: str) -> object:
 class GaitOption:
     """The gait to train."""
 
-    gait: Literal["pump", "push"]
+    gait: Gait
     """Which gait pipeline (reference data, discriminator, policy, reward set) to train."""
 
 

@@ -16,14 +16,14 @@ from rsl_rl.runners import OnPolicyRunner
 
 from newton_skate.amp.amp_ppo import AMPPPO, ITERATION_STATISTICS
 from newton_skate.amp.export import check_onnx_matches_torch, export_policy
-from newton_skate.amp.runner_cfg import build_train_cfg, pump_glide_runner_cfg
+from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
 
 from .conftest import AMP_DIM, NUM_AMP_FRAMES, CircleMotion, PointMassEnv
 
 
 def tiny_train_cfg(*, mixed_precision: bool = False) -> dict:
     """Pump Glide learner config shrunk to test size (small nets, short rollouts, checkpoint every iteration)."""
-    cfg = pump_glide_runner_cfg()
+    cfg = amp_runner_cfg("pump")
     cfg.ppo.use_mixed_precision = mixed_precision
     cfg.num_steps_per_env = 8
     cfg.save_interval = 1
@@ -365,7 +365,7 @@ def test_two_ranks_stay_identical(tmp_path):
 
 def saturation_runner(env, **amp_fields) -> OnPolicyRunner:
     """The tiny runner of :func:`tiny_train_cfg` (PPO: 2 epochs x 2 mini-batches) with ``AMPCfg`` overrides."""
-    cfg = pump_glide_runner_cfg()
+    cfg = amp_runner_cfg("pump")
     cfg.num_steps_per_env = 8
     cfg.actor_hidden_dims = cfg.critic_hidden_dims = (32, 32)
     cfg.ppo.num_learning_epochs = cfg.ppo.num_mini_batches = 2

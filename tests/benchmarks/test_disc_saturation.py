@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 from benchmarks.disc_saturation import OLD_BATCH, PRESETS, markdown_table, parse_setting
-from newton_skate.amp.runner_cfg import pump_glide_runner_cfg
+from newton_skate.amp.runner_cfg import amp_runner_cfg
 
 
 def test_settings_are_amp_config_overrides_on_a_preset():
@@ -19,7 +19,7 @@ def test_settings_are_amp_config_overrides_on_a_preset():
                                          "optimizer": "adamw"}
     for preset in PRESETS:  # every preset is a valid AMPCfg once the old-batch sentinel is resolved
         values = {k: (64 if v == OLD_BATCH else v) for k, v in PRESETS[preset].items()}
-        dataclasses.replace(pump_glide_runner_cfg().amp, **values)
+        dataclasses.replace(amp_runner_cfg("pump").amp, **values)
     with pytest.raises(ValueError, match="unknown setting 'nope'"):
         parse_setting("nope")
     with pytest.raises(ValueError, match="unknown base 'nope'"):

@@ -8,8 +8,9 @@ import json
 import pytest
 
 from newton_skate.eval.evaluation import EvalArgs, run_evaluation
-from newton_skate.eval.protocols import GAIT_PROTOCOLS, PROTOCOLS
+from newton_skate.eval.protocols import PROTOCOLS
 from newton_skate.eval.report import FIGURES
+from newton_skate.tasks import GAITS
 
 TINY = {"trials": 1, "time_scale": 0.02, "device": "cpu", "progress": False}
 """1 trial per command / cell; the 20 s protocols become 0.4 s, the 100 s one 2 s."""
@@ -45,7 +46,7 @@ def _check_outputs(out_dir, protocols, engines):
 @pytest.mark.slow
 def test_pump_protocols_newton_and_mujoco(tmp_path):
     out = run_evaluation(EvalArgs(gait="pump", engine="mujoco", out_root=tmp_path, record_worlds=1, **TINY))
-    results, report = _check_outputs(out, GAIT_PROTOCOLS["pump"], ["newton", "mujoco"])
+    results, report = _check_outputs(out, GAITS["pump"].protocols, ["newton", "mujoco"])
     assert "## Pump Glide velocity sweep" in report and "## Sim2sim: Newton / MuJoCo" in report
     sweep = results["engines"]["newton"]["pump-sweep"]
     assert list(sweep["per_command"]) == [f"{0.10 + 0.05 * i:.2f}" for i in range(9)]
@@ -90,7 +91,7 @@ def test_unknown_protocol_and_missing_checkpoint_are_named(tmp_path):
 
 
 def test_every_gait_protocol_is_registered():
-    for names in GAIT_PROTOCOLS.values():
+    for names in (entry.protocols for entry in GAITS.values()):
         assert set(names) <= set(PROTOCOLS)
 
 

@@ -13,9 +13,9 @@ import dataclasses
 import numpy as np
 import pytest
 import warp as wp
+
 from newton_skate.kernels import amp, commands, curriculum, filters, observations, reward_state, rewards, terminations
 from newton_skate.kernels.math import launch_advance_counter
-
 from newton_skate.tasks import GAITS
 
 from .reference import constants_arrays, constants_from_arrays, frame_from_arrays, random_frame_arrays
@@ -33,7 +33,7 @@ class _Pipeline:
         self.constants = constants_from_arrays(constants_arrays(rng, num_worlds), device)
         self.filters = filters.VelocityFilterState.allocate(num_worlds, device=device)
         self.reward_state = reward_state.RewardState.allocate(num_worlds, device=device)
-        self.terms = rewards.GAIT_TERMS[gait]
+        self.terms = rewards.terms_of(GAITS[gait]().rewards)
         keys = rewards.term_keys(self.terms)
         self.kernel = rewards.make_rewards_kernel(self.terms)
         self.inputs = rewards.make_reward_inputs(self.frame, self.constants, self.filters, self.reward_state,

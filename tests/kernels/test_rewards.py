@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 import warp as wp
-from newton_skate.kernels import filters, reward_state, rewards
 
+from newton_skate.kernels import filters, reward_state, rewards
 from newton_skate.tasks import GAITS
 
 from .reference import (
@@ -152,7 +152,7 @@ def test_reward_state_sequence_and_reset(device, rng):
 @pytest.mark.parametrize("gait", ["pump", "push"])
 def test_every_term_and_weighted_sum(device, rng, gait):
     num_worlds = 32
-    terms = rewards.GAIT_TERMS[gait]
+    terms = rewards.terms_of(GAITS[gait]().rewards)
     keys = rewards.term_keys(terms)
     p = _params(feet_min_distance=0.1, feet_max_distance=0.2)  # random key points cross both thresholds
     c = constants_arrays(rng, num_worlds)

@@ -7,7 +7,8 @@ import math
 from pathlib import Path
 
 import pytest
-from newton_skate.amp.runner_cfg import RUNNER_CFGS
+
+from newton_skate.amp.runner_cfg import amp_runner_cfg
 from newton_skate.cli import CliError
 from newton_skate.tasks import GAITS
 from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override
@@ -17,7 +18,7 @@ from newton_skate.training.train import TrainArgs, build_run, check_train_args
 def _apply(texts: list[str], gait: str = "pump"):
     overrides = [parse_override(t) for t in texts]
     env_cfg = apply_overrides(GAITS[gait](), overrides, tree="env")
-    learner = apply_overrides(RUNNER_CFGS[gait](env_cfg), overrides, tree="learner")
+    learner = apply_overrides(amp_runner_cfg(env_cfg), overrides, tree="learner")
     return env_cfg, learner
 
 
