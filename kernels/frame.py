@@ -36,6 +36,7 @@ spin-axis inertia plus armature [kg·m²]) as scalars.
 from __future__ import annotations
 
 import warp as wp
+
 from newton_skate.kernels.math import NUM_CONTROLLED_JOINTS, NUM_FEET, NUM_KEY_POINTS, NUM_WHEELS
 
 
@@ -76,6 +77,9 @@ class RobotConstants:
     wheel_damping: wp.array[float]
     wheel_radius: float
     wheel_inertia: float
+    control_dt: float
+    """Control period [s]: the env's ``SimConfig.control_dt`` (physics_dt x decimation), the step the reward
+    state, the reward sum and the time-out integrate over."""
 
 
 _FRAME_SHAPES: dict[str, tuple[int | None, ...]] = {
@@ -137,8 +141,11 @@ def make_robot_constants(
     wheel_damping: wp.array,
     wheel_radius: float,
     wheel_inertia: float,
+    control_dt: float,
 ) -> RobotConstants:
-    """Fill a ``RobotConstants``; ``friction`` and ``wheel_damping`` are per world ``[W]``."""
+    """Fill a ``RobotConstants``; ``friction`` and ``wheel_damping`` are per world ``[W]``, ``control_dt`` [s] > 0."""
+    if not control_dt > 0.0:
+        raise ValueError(f"make_robot_constants: control_dt must be > 0 [s], got {control_dt}")
     for name, array in (("default_joint_pos", default_joint_pos), ("joint_lower", joint_lower),
                         ("joint_upper", joint_upper)):
         _check_shape("make_robot_constants", name, array, (NUM_CONTROLLED_JOINTS,), 0)
@@ -155,6 +162,7 @@ def make_robot_constants(
     constants.wheel_damping = wheel_damping
     constants.wheel_radius = float(wheel_radius)
     constants.wheel_inertia = float(wheel_inertia)
+    constants.control_dt = float(control_dt)
     return constants
 
 

@@ -14,7 +14,8 @@ Conventions (stated once, here):
 - Feet: index 0 = left, 1 = right.
 - Key points: 4, index 0 = left hand, 1 = right hand, 2 = left foot (skate axle-row centre), 3 = right foot,
   world positions supplied by the env (``t1.KEY_POINT_BODIES`` / ``t1.KEY_POINT_OFFSETS``).
-- Control rate 50 Hz: ``DT_CONTROL = 0.02`` s.
+- The control period is not a constant here: kernels read the env's ``SimConfig.control_dt`` (``control_dt`` of
+  ``RobotConstants`` / ``TerminationParams``), so an env with another decimation integrates at its own step.
 - Masks (reset masks, termination flags) are ``wp.array[wp.int32]`` with nonzero = true.
 """
 
@@ -22,8 +23,6 @@ from __future__ import annotations
 
 import warp as wp
 
-DT_CONTROL = 0.02
-"""Control period [s] (50 Hz)."""
 NUM_CONTROLLED_JOINTS = 21
 NUM_WHEELS = 8
 WHEELS_PER_FOOT = 4

@@ -27,8 +27,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import warp as wp
+
 from newton_skate.kernels.frame import RobotConstants, RobotFrame
-from newton_skate.kernels.math import DT_CONTROL, NUM_FEET, NUM_WHEELS, WHEELS_PER_FOOT
+from newton_skate.kernels.math import NUM_FEET, NUM_WHEELS, WHEELS_PER_FOOT
 
 
 @dataclass
@@ -90,7 +91,7 @@ def update_reward_state_kernel(
 ):
     """Advance the reward state of one world by one control step (module docstring definitions)."""
     world = wp.tid()
-    dt = wp.static(DT_CONTROL)
+    dt = constants.control_dt
     left = foot_in_contact(frame, world, 0)
     right = foot_in_contact(frame, world, 1)
     for foot in range(2):

@@ -29,7 +29,6 @@ import warp as wp
 from newton_skate.kernels.filters import VelocityFilterState
 from newton_skate.kernels.frame import RobotConstants, RobotFrame
 from newton_skate.kernels.math import (
-    DT_CONTROL,
     KEY_POINT_LEFT_FOOT,
     KEY_POINT_RIGHT_FOOT,
     NUM_CONTROLLED_JOINTS,
@@ -195,7 +194,7 @@ def dof_acc_l2(x: RewardInputs, world: int) -> float:
     """sum_j ((qdot_j - qdot_j^prev) / dt)^2, docs/rewards.md#dof_acc_l2."""
     total = float(0.0)
     for j in range(wp.static(NUM_CONTROLLED_JOINTS)):
-        acc = (x.frame.joint_vel[world, j] - x.frame.prev_joint_vel[world, j]) / wp.static(DT_CONTROL)
+        acc = (x.frame.joint_vel[world, j] - x.frame.prev_joint_vel[world, j]) / x.constants.control_dt
         total += acc * acc
     return total
 
@@ -370,7 +369,7 @@ def make_rewards_kernel(terms):
         world = wp.tid()
         total = float(0.0)
         for k in range(wp.static(len(terms))):
-            value = wp.static(terms[k])(x, world) * weights[k] * scales[k] * wp.static(DT_CONTROL)
+            value = wp.static(terms[k])(x, world) * weights[k] * scales[k] * x.constants.control_dt
             terms_out[world, k] = value
             total += value
         reward[world] = total

@@ -33,8 +33,9 @@ from __future__ import annotations
 import enum
 
 import warp as wp
+
 from newton_skate.kernels.frame import RobotFrame
-from newton_skate.kernels.math import DT_CONTROL, NUM_CONTROLLED_JOINTS, is_finite_quat, is_finite_vec3, tilt_angle
+from newton_skate.kernels.math import NUM_CONTROLLED_JOINTS, is_finite_quat, is_finite_vec3, tilt_angle
 
 
 class TerminationReason(enum.IntEnum):
@@ -60,10 +61,12 @@ class TerminationParams:
     """[s]"""
     terminate_on_contact: int
     """Nonzero: a fall body's ground contact ends the episode."""
+    control_dt: float
+    """Control period [s] (``SimConfig.control_dt``): the episode times out within half a step of its length."""
 
 
 def make_termination_params(
-    *, min_base_height: float, max_tilt: float, episode_length: float, terminate_on_contact: bool
+    *, min_base_height: float, max_tilt: float, episode_length: float, terminate_on_contact: bool, control_dt: float
 ) -> TerminationParams:
     """Fill ``TerminationParams``."""
     params = TerminationParams()
@@ -71,6 +74,9 @@ def make_termination_params(
     params.max_tilt = float(max_tilt)
     params.episode_length = float(episode_length)
     params.terminate_on_contact = int(bool(terminate_on_contact))
+    if not control_dt > 0.0:
+        raise ValueError(f"make_termination_params: control_dt must be > 0 [s], got {control_dt}")
+    params.control_dt = float(control_dt)
     return params
 
 
@@ -106,7 +112,7 @@ def check_terminations_kernel(
         code = 3
     elif params.terminate_on_contact != 0 and frame.fall_contact[world] > 0.0:
         code = 4
-    elif frame.episode_time[world] + wp.static(0.5 * DT_CONTROL) >= params.episode_length:
+    elif frame.episode_time[world] + 0.5 * params.control_dt >= params.episode_length:
         code = 5
     is_terminated = wp.where(code >= 1 and code <= 4, 1, 0)
     is_time_out = wp.where(code == 5, 1, 0)

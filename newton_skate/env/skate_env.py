@@ -178,6 +178,7 @@ class SkateEnv(VecEnv):
             wheel_damping=b.wheel_damping,
             wheel_radius=skate.wheel_radius,
             wheel_inertia=skate.wheel_inertia()[1] + skate.wheel_armature,
+            control_dt=self.dt,
         )
         self.filters = filters.VelocityFilterState.allocate(self.num_envs, device=dev)
         self.reward_state = reward_state.RewardState.allocate(self.num_envs, device=dev)
@@ -199,6 +200,7 @@ class SkateEnv(VecEnv):
             max_tilt=t.max_tilt,
             episode_length=cfg.episode_length,
             terminate_on_contact=t.terminate_on_contact,
+            control_dt=self.dt,
         )
         c = cfg.commands
         self.command_params = commands.make_command_params(

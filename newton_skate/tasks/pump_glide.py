@@ -2,7 +2,8 @@
 
 Reward table: the paper's Table "Task reward weights for Pump Glide and Push Glide" (left half), keys in its
 order and weights exactly (docs/rewards.md keeps a copy checked against the paper's text). Weights are per second
-of simulated time (Isaac Lab convention: the kernel multiplies by dt_control = 0.02 s).
+of simulated time (Isaac Lab convention: the kernel multiplies by the env's control period,
+SimConfig.control_dt = 0.02 s).
 """
 
 from __future__ import annotations

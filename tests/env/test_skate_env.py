@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from newton_skate.kernels.terminations import TerminationReason
 
 from newton_skate.env.skate_env import SkateEnv
+from newton_skate.kernels.terminations import TerminationReason
 from newton_skate.motion.dataset import MotionDataset, default_dataset_path
 from newton_skate.tasks import GAITS
 
@@ -190,8 +190,6 @@ def test_a_command_faster_than_the_trackable_starts_starts_from_the_fastest_of_t
 
 
 def test_shin_contact_is_penalized_and_a_trunk_contact_ends_the_episode():
-    from newton_skate.kernels.math import DT_CONTROL
-
     from newton_skate.sim.simulator import SimConfig
     from tests.sim.test_ground_contacts import kneeling_and_lying_worlds
 
@@ -206,6 +204,29 @@ def test_shin_contact_is_penalized_and_a_trunk_contact_ends_the_episode():
     k = env.term_keys.index("undesired_contacts")
     terms = env.buf.terms_out.numpy()
     assert done[0] == 0 and env.buf.reason.numpy()[0] == TerminationReason.NONE  # kneeling: penalized, goes on
-    assert terms[0, k] == pytest.approx(2 * cfg.rewards.undesired_contacts * DT_CONTROL)  # two shins
+    assert terms[0, k] == pytest.approx(2 * cfg.rewards.undesired_contacts * env.dt)  # two shins, this env's dt
     assert done[1] == 1 and env.buf.reason.numpy()[1] == TerminationReason.FALL_CONTACT  # on its back: a fall
     assert float(extras["log"]["Episode_Termination/fall_contact"]) > 0
+
+
+@pytest.mark.parametrize("decimation", [4, 2])
+def test_an_env_integrates_at_its_own_control_period(decimation):
+    """Rewards, reward state and time-out use ``SimConfig.control_dt`` (physics_dt x decimation), not 0.02 s."""
+    from newton_skate.sim.simulator import SimConfig
+
+    cfg = GAITS["push"]()
+    cfg.domain_randomization.enabled = False
+    env = SkateEnv(cfg, num_envs=2, device="cpu", seed=2,
+                   sim_cfg=SimConfig(num_worlds=2, device="cpu", decimation=decimation))
+    dt = 0.005 * decimation
+    assert env.dt == pytest.approx(dt)
+    for _ in range(3):
+        env.step(torch.zeros(2, env.num_actions))
+    terms = env.buf.terms_out.numpy()
+    survival = env.term_keys.index("survival")
+    np.testing.assert_allclose(terms[:, survival], cfg.rewards.survival * dt, rtol=1e-6)  # a surviving step
+    air = env.reward_state.air_time.numpy()
+    np.testing.assert_allclose(air / dt, np.round(air / dt), atol=1e-4)  # whole steps of this env's dt
+    assert np.all(air <= 3 * dt + 1e-6)
+    assert env.termination_params.control_dt == pytest.approx(dt)
+    env.close()

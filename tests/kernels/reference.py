@@ -89,11 +89,17 @@ def random_frame_arrays(rng: np.random.Generator, num_worlds: int) -> dict[str, 
 def frame_from_arrays(arrays: dict[str, np.ndarray], device: str):
     """Upload ``arrays`` and fill a ``RobotFrame``."""
     import warp as wp
+
     from newton_skate.kernels.frame import make_robot_frame
 
     dtypes = {"root_quat_w": wp.quat, "foot_quat_w": wp.quat, "foot_pos_w": wp.vec3, "key_points_w": wp.vec3}
     dtypes.update({k: wp.vec3 for k in VEC3_FIELDS})
     return make_robot_frame(**{k: wp.array(v, dtype=dtypes.get(k, float), device=device) for k, v in arrays.items()})
+
+
+CONTROL_DT = 0.015
+"""Control period [s] of the kernel tests: not the env's default 0.02 s, so a kernel that ignored the one it is given
+(``RobotConstants.control_dt``) fails against the references."""
 
 
 def constants_arrays(rng: np.random.Generator, num_worlds: int) -> dict[str, np.ndarray | float]:
@@ -110,12 +116,14 @@ def constants_arrays(rng: np.random.Generator, num_worlds: int) -> dict[str, np.
         "wheel_damping": rng.uniform(5e-5, 2e-4, size=num_worlds).astype(np.float32),
         "wheel_radius": 0.032,
         "wheel_inertia": 4.07e-5,
+        "control_dt": CONTROL_DT,
     }
 
 
 def constants_from_arrays(values: dict, device: str):
     """Upload ``values`` and fill a ``RobotConstants``."""
     import warp as wp
+
     from newton_skate.kernels.frame import make_robot_constants
 
     return make_robot_constants(**{

@@ -18,7 +18,7 @@ from newton_skate.kernels import amp, commands, curriculum, filters, observation
 from newton_skate.kernels.math import launch_advance_counter
 from newton_skate.tasks import GAITS
 
-from .reference import constants_arrays, constants_from_arrays, frame_from_arrays, random_frame_arrays
+from .reference import CONTROL_DT, constants_arrays, constants_from_arrays, frame_from_arrays, random_frame_arrays
 
 
 class _Pipeline:
@@ -44,7 +44,7 @@ class _Pipeline:
         t = cfg.terminations
         self.term_params = terminations.make_termination_params(
             min_base_height=t.min_base_height, max_tilt=t.max_tilt, episode_length=cfg.episode_length,
-            terminate_on_contact=t.terminate_on_contact)
+            terminate_on_contact=t.terminate_on_contact, control_dt=CONTROL_DT)
         c = cfg.commands
         self.command_params = commands.make_command_params(
             mode=c.mode, period=c.period, start_hold=c.start_hold, stop_hold=c.stop_hold, lin_vel_x=c.lin_vel_x,

@@ -12,6 +12,7 @@ from newton_skate.kernels import filters, reward_state, rewards
 from newton_skate.tasks import GAITS
 
 from .reference import (
+    CONTROL_DT,
     constants_arrays,
     constants_from_arrays,
     foot_contact,
@@ -23,7 +24,7 @@ from .reference import (
     rotate_inv,
 )
 
-DT = 0.02
+DT = CONTROL_DT
 RTOL, ATOL = 1e-5, 1e-5  # float32 kernels vs float64 references; ATOL for terms near 0
 
 

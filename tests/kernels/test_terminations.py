@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import warp as wp
+from scipy.spatial.transform import Rotation
+
 from newton_skate.kernels import terminations as term
 from newton_skate.kernels.terminations import TerminationReason as R
-from scipy.spatial.transform import Rotation
 
 from .reference import frame_from_arrays, random_frame_arrays
 
-PARAMS = dict(min_base_height=0.45, max_tilt=1.0, episode_length=12.0, terminate_on_contact=True)
+PARAMS = dict(min_base_height=0.45, max_tilt=1.0, episode_length=12.0, terminate_on_contact=True, control_dt=0.02)
 
 
 def _healthy(rng: np.random.Generator, num_worlds: int) -> dict[str, np.ndarray]:
