@@ -24,7 +24,7 @@ SETTLE, WINDOW = 15, 10
 
 def load_arms(folder: Path) -> dict[str, dict]:
     """Arm name -> {"spec", "gait", "rows"} for every arm folder with an ``iterations.jsonl``."""
-    from newton_skate.relay.handover import read_iterations
+    from newton_skate.amp.iteration_log import read_iterations
     from newton_skate.sim.config import SimConfig
 
     control_dt = SimConfig(num_worlds=1).control_dt

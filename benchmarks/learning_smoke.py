@@ -171,7 +171,7 @@ def write_figure(results: dict[str, dict[str, list[dict]]], path: Path, baseline
 
 
 def main(args: Args) -> None:
-    from newton_skate.relay.handover import read_iterations
+    from newton_skate.amp.iteration_log import read_iterations
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     log_root = args.out_dir / "runs"

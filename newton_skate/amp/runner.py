@@ -11,7 +11,6 @@ the floors above it (``newton_skate/checkpoints/runner.py``)."""
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -22,6 +21,8 @@ import torch
 import warp as wp
 from rsl_rl.runners import OnPolicyRunner
 
+from newton_skate.amp.iteration_log import append_iteration
+
 
 class CheckpointMismatchError(ValueError):
     """The checkpoint was trained for another gait or observation layout."""
@@ -31,8 +32,6 @@ class _TimeBudgetReached(Exception):
     """Raised from the logging hook to leave rsl-rl's iteration loop once the wall-clock budget is spent."""
 
 
-ITERATIONS_FILENAME = "iterations.jsonl"
-"""Per-iteration summary lines written into the run's log dir (rank 0)."""
 
 
 class SkateRunner(OnPolicyRunner):
@@ -163,8 +162,7 @@ class SkateRunner(OnPolicyRunner):
             log_iteration(*args, **kwargs)
             if summary is not None:
                 summary["elapsed_s"] = time.monotonic() - started
-                with open(Path(self.logger.log_dir) / ITERATIONS_FILENAME, "a") as file:
-                    file.write(json.dumps(summary) + "\n")
+                append_iteration(self.logger.log_dir, summary)
             if deadline is None:
                 return
             stop = time.monotonic() >= deadline

@@ -31,6 +31,7 @@ import numpy as np
 
 from newton_skate.robot import t1
 from newton_skate.robot.skate import (
+    GROUND_FRICTION,
     SkateParams,
     WheelModel,
     WheelModelKind,
@@ -41,8 +42,6 @@ from newton_skate.robot.skate import (
 )
 from newton_skate.usd.author import BODY_FRICTION, principal_inertia
 
-GROUND_FRICTION = 0.1
-"""Ground friction (sim/model.py); the pair's friction is the wheel's (max rule)."""
 PHYSICS_DT = 0.005
 SOLVER_ITERATIONS = 10
 LS_ITERATIONS = 20

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from newton_skate.amp.iteration_log import read_iterations
 from newton_skate.checkpoints.relay_state import (
     STATE_FILENAME,
     RelayStateError,
@@ -58,22 +59,6 @@ def latest_checkpoint(run_dir: Path) -> Path:
     if not found:
         raise FileNotFoundError(f"{run_dir} holds no model_<it>.pt checkpoint (did the training chunk save one?)")
     return max(found)[1]
-
-
-def read_iterations(run_dir: Path) -> list[dict]:
-    """The chunk's per-iteration summaries (``iterations.jsonl``, written by SkateRunner); [] when absent."""
-    from newton_skate.amp.runner import ITERATIONS_FILENAME
-
-    path = Path(run_dir) / ITERATIONS_FILENAME
-    if not path.is_file():
-        return []
-    lines = []
-    for line in path.read_text().splitlines():
-        try:
-            lines.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue  # a line cut off by a killed process
-    return lines
 
 
 def training_columns(iterations: list[dict], control_dt: float, last: int = STATS_ITERATIONS) -> dict:

@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from newton_skate.amp.iteration_log import ITERATIONS_FILENAME, read_iterations
 from newton_skate.cli import CliError, MissingInputError
 
 PROGRESS_FILENAME = "progress.csv"
-ITERATIONS_FILENAME = "iterations.jsonl"
 """Same names as ``relay.handover`` / ``amp.runner`` use; not imported from there, since those pull in torch and
 Warp, and plotting needs neither."""
 DESIRED_KL = 0.01
@@ -131,17 +131,6 @@ def find_iteration_logs(relay_dir: Path, runs: list[str], log_roots: list[Path] 
                 found[run] = path
                 break
     return found
-
-
-def read_iterations(path: Path) -> list[dict]:
-    """The JSON lines of ``path``; a line cut off by a killed process is skipped."""
-    lines = []
-    for line in Path(path).read_text().splitlines():
-        try:
-            lines.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
-    return lines
 
 
 def relay_series(relay_dir: Path, *, log_roots: list[Path] | None = None) -> tuple[list[Series], dict[str, Path]]:

@@ -39,6 +39,12 @@ class WheelModelKind(enum.Enum):
 SUPPORTED_SLICE_COUNTS_HINT = (1, 3, 9, 15)
 
 
+GROUND_FRICTION = 0.1
+"""Friction coefficient of the flat ground, in Newton (``sim/model.py``) and in the MuJoCo twin (``eval/mjcf.py``).
+Low on purpose: both combine a pair's friction by the maximum, so the wheel's own material (``SkateParams.friction``)
+sets the wheel–ground friction."""
+
+
 @dataclass(frozen=True)
 class WheelModel:
     """A wheel collision model, written ``slices:N``, ``sphere``, ``barrel`` or ``mesh``."""

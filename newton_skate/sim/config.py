@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from newton_skate.robot import t1
-from newton_skate.robot.skate import SkateParams, WheelModel, WheelModelKind
-from newton_skate.sim.model import DEFAULT_USD_PATH, GROUND_FRICTION
+from newton_skate.robot.skate import GROUND_FRICTION, SkateParams, WheelModel, WheelModelKind
+from newton_skate.sim.model import DEFAULT_USD_PATH
 
 NUM_BODY_JOINTS = len(t1.JOINT_NAMES)
 NUM_WHEELS = 8

@@ -27,10 +27,9 @@ from pxr import Usd
 from newton_skate import USD_DIR
 from newton_skate.robot import t1
 from newton_skate.robot.asset import BARREL_RADIUS_ATTR, ROOT_PATH, VARIANT_SET, WHEEL_SHAPE_PREFIX
-from newton_skate.robot.skate import WheelModel, WheelModelKind, wheel_joint_names, wheel_names
+from newton_skate.robot.skate import GROUND_FRICTION, WheelModel, WheelModelKind, wheel_joint_names, wheel_names
 
 DEFAULT_USD_PATH = USD_DIR / "t1_skate.usda"
-GROUND_FRICTION = 0.1
 WHEEL_BODIES: tuple[str, ...] = (*wheel_names("Left"), *wheel_names("Right"))
 WHEEL_JOINTS: tuple[str, ...] = (*wheel_joint_names("Left"), *wheel_joint_names("Right"))
 

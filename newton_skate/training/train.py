@@ -323,10 +323,11 @@ def resume_summary(resumed: dict) -> str:
 
 def _env_steps_in_run(run_dir: Path, iterations: int | None) -> int | None:
     """Env steps of the first ``iterations`` iterations logged in ``run_dir/iterations.jsonl`` (None: no log)."""
-    log = run_dir / "iterations.jsonl"
-    if iterations is None or not log.is_file():
+    from newton_skate.amp.iteration_log import ITERATIONS_FILENAME, read_iterations
+
+    if iterations is None or not (run_dir / ITERATIONS_FILENAME).is_file():
         return None
-    rows = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    rows = read_iterations(run_dir)
     return int(sum(row.get("env_steps", 0) for row in rows if row.get("iteration", 0) < iterations))
 
 

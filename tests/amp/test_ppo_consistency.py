@@ -41,7 +41,7 @@ def test_kl_and_learning_rate_range_are_logged_per_iteration(tmp_path):
     iterations.jsonl (hence TensorBoard and progress.csv) for every iteration."""
     import json
 
-    from newton_skate.amp.runner import ITERATIONS_FILENAME
+    from newton_skate.amp.iteration_log import ITERATIONS_FILENAME
     from newton_skate.relay.handover import training_columns
 
     args = TrainArgs(gait="pump", num_envs=16, max_iterations=2, device="cpu", log_root=tmp_path, run_name="kl_log",

@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from newton_skate.amp.iteration_log import ITERATIONS_FILENAME
 from newton_skate.relay.__main__ import main as relay_main
-from newton_skate.relay.plot import ITERATIONS_FILENAME, PROGRESS_FILENAME, plot_relay
+from newton_skate.relay.plot import PROGRESS_FILENAME, plot_relay
 
 REPO = Path(__file__).resolve().parents[2]
 NOTE = "trained with the observation bug (stored observations were the next step's)"
@@ -176,9 +177,3 @@ def test_relay_plot_cli_on_the_committed_relays(tmp_path, capsys):
     (length,) = drawn.find("episode_length", "mean_episode_length_s", old=True)
     np.testing.assert_array_equal(length.values, _csv_column(progress, "mean_episode_length_s"))
     np.testing.assert_array_equal(length.env_steps, _csv_column(progress, "total_env_steps"))
-
-
-def test_iterations_filename_matches_the_runner():
-    from newton_skate.amp.runner import ITERATIONS_FILENAME as RUNNER_NAME
-
-    assert ITERATIONS_FILENAME == RUNNER_NAME
