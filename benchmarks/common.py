@@ -79,9 +79,10 @@ class BenchmarkSettings:
     num_mini_batches: int | None = None
     """PPO mini-batches per epoch (runner config 4)."""
     disc_updates: int | None = None
-    """Discriminator optimizer steps per iteration (``AMPCfg.num_updates_per_iteration``)."""
+    """Discriminator optimizer steps per iteration (``DiscriminatorTrainingCfg.num_updates_per_iteration``)."""
     disc_batch_size: int | None = None
-    """Policy windows (and as many reference windows) per discriminator step (``AMPCfg.batch_size``)."""
+    """Policy windows (and as many reference windows) per discriminator step
+    (``DiscriminatorTrainingCfg.batch_size``)."""
     fused_adam: bool = False
     """Rebuild PPO's and D's Adam optimizers with ``fused=True`` (torch's fused kernel, CUDA or CPU)."""
     torch_compile_mode: str | None = None

@@ -6,7 +6,8 @@
 First it collects ``rollouts`` rollouts of ``num_steps_per_env`` steps from the real ``SkateEnv`` under the
 initial policy (or ``--checkpoint``), scoring the windows exactly as ``AMPPPO.process_env_step`` does (terminal
 windows for worlds that reset, non-finite ones dropped), and saves them (``--windows`` reuses them). Then, per
-setting, it builds a fresh D from the gait's learner config with the setting's ``AMPCfg`` overrides and runs
+setting, it builds a fresh D from the gait's learner config with the setting's ``DiscriminatorTrainingCfg`` overrides
+and runs
 ``iterations`` learning iterations of ``AMPPPO.update_discriminator`` alone, the code ``update()`` runs: each
 iteration puts the next rollout's windows into the replay buffer (cycling through the collected ones), updates the
 normalizer and trains D; then it scores that rollout's windows and fresh reference windows. The policy does not
@@ -15,7 +16,8 @@ and how far D separates a fixed policy from the reference, and whether r_amp the
 windows (a policy gradient needs that spread) or is pinned at 0.
 
 Writes ``<out>/disc_saturation_<gait>.csv`` (one row per setting and iteration) and prints one line per iteration.
-Settings: the names of :data:`PRESETS`, or ``name:field=value,field=value`` with ``AMPCfg`` fields (on top of the
+Settings: the names of :data:`PRESETS`, or ``name:field=value,field=value`` with ``DiscriminatorTrainingCfg`` fields
+(on top of the
 preset ``name``, or of ``base=<preset>``, else of today's defaults).
 """
 
@@ -49,7 +51,8 @@ PRESETS: dict[str, dict] = {
     "weight_decay": {"weight_decay": 1e-3, "output_weight_decay": 1e-1},
     "no_velocities": {"zero_blocks": ("joint_vel", "root_ang_vel")},
 }
-"""Named settings: ``AMPCfg`` overrides of the gait's learner config (``default``: none, today's defaults;
+"""Named settings: ``DiscriminatorTrainingCfg`` overrides of the gait's learner config (``default``: none, today's
+defaults;
 ``old``: the learner as it was before the saturation controls)."""
 
 FIELDS = ("setting", "iteration", "d_updates", "batch_size", "learning_rate", "optimizer", "logit_reg_weight",
@@ -67,7 +70,7 @@ class Args:
     out: Path
     """Output folder (CSV, collected windows)."""
     settings: tuple[str, ...] = ("old", "default", "lr_1e-4", "updates_20", "logit_reg", "weight_decay")
-    """Preset names or ``name:field=value,...`` (AMPCfg fields)."""
+    """Preset names or ``name:field=value,...`` (DiscriminatorTrainingCfg fields)."""
     num_envs: int = 64
     """Worlds of the collecting env."""
     rollouts: int = 4
@@ -93,7 +96,7 @@ class Args:
 
 
 def parse_setting(text: str) -> tuple[str, dict]:
-    """Return (name, AMPCfg overrides) of a preset name or ``name:field=value,...``."""
+    """Return (name, DiscriminatorTrainingCfg overrides) of a preset name or ``name:field=value,...``."""
     if ":" not in text:
         if text not in PRESETS:
             raise ValueError(f"unknown setting {text!r}: use one of {sorted(PRESETS)} or name:field=value,...")

@@ -13,7 +13,8 @@ schedule rewrites every param group of PPO's optimizer, which would drag D's lea
 
 How hard D is trained is not in the paper, and too hard saturates it (issue 14: D(ref) - D(pi) ~ 19 within a few
 dozen iterations, r_amp pinned near 0, no signal left for the policy). So D's training has its own knobs in
-``AMPCfg``, independent of PPO's epochs and mini-batches and of the env count: ``num_updates_per_iteration``
+``DiscriminatorTrainingCfg``, independent of PPO's epochs and mini-batches and of the env count:
+``num_updates_per_iteration``
 optimizer steps of ``batch_size`` policy + reference windows, D's ``learning_rate``, the logit regularization
 ``logit_reg_weight`` (in the loss, :mod:`~newton_skate.amp.discriminator`) and weight decay per parameter group
 (hidden layers ``weight_decay``, output layer ``output_weight_decay``). A resumed D optimizer keeps its moments but
@@ -50,7 +51,7 @@ from tensordict import TensorDict
 
 from newton_skate.amp.discriminator import Discriminator
 from newton_skate.amp.replay_buffer import AMPReplayBuffer
-from newton_skate.amp.runner_cfg import AMPCfg
+from newton_skate.amp.runner_cfg import DiscriminatorTrainingCfg
 
 ITERATION_STATISTICS = {
     "AMP/style_reward_per_step": "mean r_amp per env step (unweighted; 0 for dropped windows)",
@@ -119,11 +120,11 @@ class AMPPPO(PPO):
             actor: Policy model.
             critic: Value model.
             storage: Rollout storage; its observations must contain the AMP group named in ``amp_cfg``.
-            amp_cfg: ``dataclasses.asdict`` of :class:`~newton_skate.amp.runner_cfg.AMPCfg`.
+            amp_cfg: ``dataclasses.asdict`` of :class:`~newton_skate.amp.runner_cfg.DiscriminatorTrainingCfg`.
             **kwargs: rsl-rl ``PPO`` arguments.
         """
         super().__init__(actor, critic, storage, **kwargs)
-        self.amp_cfg = AMPCfg.from_dict(amp_cfg)
+        self.amp_cfg = DiscriminatorTrainingCfg.from_dict(amp_cfg)
         group = self.amp_cfg.obs_group
         if group not in storage.observations.keys():
             raise ValueError(
@@ -363,7 +364,7 @@ class AMPPPO(PPO):
         windows = self.motion_reference.sample_amp_windows(n).to(self.device)
         # A dataset that built its tensors under inference mode would otherwise poison D's backward pass
         windows = windows.clone() if torch.is_inference(windows) else windows
-        if self._reference_noise is not None:  # AMPCfg.reference_noise_std
+        if self._reference_noise is not None:  # DiscriminatorTrainingCfg.reference_noise_std
             windows = windows + self._reference_noise * torch.randn_like(windows)
         return windows
 

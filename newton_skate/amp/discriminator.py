@@ -7,7 +7,8 @@ The paper trains D with a tanh-bounded, Wasserstein-style objective plus a two-s
     r_amp = c_amp (1 + tanh(eta D(z_t)))
 
 with the paper's eta = 0.4, lambda_gp = 10 and c_amp = 2.0, so r_amp lies in (0, 2 c_amp). The values come from the
-gait config's ``amp`` block (``newton_skate.tasks.common.AmpCfg``), the one place they are set; nothing here has a
+gait config's ``amp`` block (``newton_skate.tasks.common.AmpConstantsCfg``), the one place they are set; nothing here
+has a
 default for them.
 
 z is the flattened 5-frame AMP window ([batch, 300] for the T1). The paper does not say how z is scaled; we
@@ -217,7 +218,7 @@ class Discriminator(nn.Module):
 
     def set_std_floor(self, floor: torch.Tensor | None) -> None:
         """Floor ``[input_dim]`` (raw units) under the normalizer's std from the next update on; None: none. Not saved
-        in the state dict: it is configuration (``AMPCfg.normalizer_std_floor``)."""
+        in the state dict: it is configuration (``DiscriminatorTrainingCfg.normalizer_std_floor``)."""
         if floor is not None and floor.shape != (self.input_dim,):
             raise ValueError(f"std floor must have shape ({self.input_dim},), got {tuple(floor.shape)}")
         self.std_floor = None if floor is None else floor.to(self.normalizer._std.device).unsqueeze(0)

@@ -7,7 +7,8 @@ present, ``logger``, ``run_name``, ``check_for_nan`` and ``torch_compile_mode``.
 
 The paper gives the AMP constants (eta, lambda_gp, c_amp), the style/task weights per gait and that PPO uses the
 adaptive KL schedule with gradient clipping. The AMP constants have one home, the gait config's ``amp`` block
-(``newton_skate.tasks.common.AmpCfg``): :meth:`AMPCfg.from_task` copies them into the learner config, which has no
+(``newton_skate.tasks.common.AmpConstantsCfg``): :meth:`DiscriminatorTrainingCfg.from_task` copies them into the
+learner config, which has no
 values of its own for them. The paper does not give the remaining PPO numbers, the discriminator learning rate or
 the replay size; those are rsl-rl's defaults and the usual AMP choices, marked below.
 """
@@ -19,12 +20,12 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from newton_skate.tasks.common import AmpCfg, SkateTaskCfg
+    from newton_skate.tasks.common import AmpConstantsCfg, SkateTaskCfg
 
 
 @dataclass(kw_only=True)
 class DiscriminatorCfg:
-    """Network of the discriminator D_psi (its loss and reward constants are in :class:`AMPCfg`)."""
+    """Network of the discriminator D_psi (its loss and reward constants are in :class:`DiscriminatorTrainingCfg`)."""
 
     hidden_dims: tuple[int, ...] = (1024, 512)
     """Hidden layer sizes of the D MLP."""
@@ -33,7 +34,7 @@ class DiscriminatorCfg:
 
 
 @dataclass(kw_only=True)
-class AMPCfg:
+class DiscriminatorTrainingCfg:
     """AMP block of the algorithm config (``algorithm.amp_cfg``).
 
     The first five fields are the gait's AMP constants; build them with :meth:`from_task` so that they are the gait
@@ -96,25 +97,26 @@ class AMPCfg:
         for name in ("num_updates_per_iteration", "batch_size", "replay_buffer_size"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"AMPCfg.{name} must be an integer >= 1, got {value!r}")
+                raise ValueError(f"DiscriminatorTrainingCfg.{name} must be an integer >= 1, got {value!r}")
         if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
-            raise ValueError(f"AMPCfg.learning_rate must be finite and > 0, got {self.learning_rate}")
+            raise ValueError(f"DiscriminatorTrainingCfg.learning_rate must be finite and > 0, got {self.learning_rate}")
         for name in ("logit_reg_weight", "weight_decay", "output_weight_decay"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"AMPCfg.{name} must be finite and >= 0, got {value}")
+                raise ValueError(f"DiscriminatorTrainingCfg.{name} must be finite and >= 0, got {value}")
         from newton_skate.kernels.amp import AMP_FRAME_TERMS
 
         for name in ("normalizer_std_floor", "reference_noise_std"):
             values = tuple(getattr(self, name))
             if values and (len(values) != len(AMP_FRAME_TERMS) or not all(math.isfinite(v) and v >= 0
                                                                            for v in values)):
-                raise ValueError(f"AMPCfg.{name} needs {len(AMP_FRAME_TERMS)} finite values >= 0 (one per AMP frame "
+                raise ValueError(f"DiscriminatorTrainingCfg.{name} needs {len(AMP_FRAME_TERMS)} finite values >= 0 "
+                                 f"(one per AMP frame "
                                  f"block: {', '.join(n for n, _ in AMP_FRAME_TERMS)}), got {values}")
             setattr(self, name, tuple(float(v) for v in values))
 
     @classmethod
-    def from_task(cls, amp: AmpCfg, **learner_fields: Any) -> AMPCfg:
+    def from_task(cls, amp: AmpConstantsCfg, **learner_fields: Any) -> DiscriminatorTrainingCfg:
         """Build the learner's AMP block from the gait config's ``amp`` block (plus learner-only fields)."""
         return cls(
             amp_reward_weight=amp.amp_reward_weight,
@@ -126,7 +128,7 @@ class AMPCfg:
         )
 
     @classmethod
-    def from_dict(cls, values: dict[str, Any]) -> AMPCfg:
+    def from_dict(cls, values: dict[str, Any]) -> DiscriminatorTrainingCfg:
         """Rebuild the dataclass from its ``asdict`` form (as stored in the runner config dict)."""
         values = dict(values)
         disc = dict(values.get("discriminator", {}))
@@ -138,7 +140,7 @@ class AMPCfg:
         values["discriminator"] = DiscriminatorCfg(**disc)
         unknown = sorted(set(values) - {f.name for f in fields(cls)})
         if unknown:
-            raise ValueError(f"unknown AMPCfg fields {unknown} (an older config? D's updates are now"
+            raise ValueError(f"unknown DiscriminatorTrainingCfg fields {unknown} (an older config? D's updates are now"
                              " num_updates_per_iteration x batch_size)")
         return cls(**values)
 
@@ -184,7 +186,7 @@ class AMPRunnerCfg:
 
     experiment_name: str
     """rsl-rl's experiment name (the gait's ``GaitEntry.experiment_name``)."""
-    amp: AMPCfg
+    amp: DiscriminatorTrainingCfg
     """AMP block (weights differ per gait)."""
     ppo: PPOCfg = field(default_factory=PPOCfg)
     """PPO block."""
@@ -261,7 +263,7 @@ def amp_runner_cfg(task: SkateTaskCfg | str) -> AMPRunnerCfg:
     if entry is None:
         raise ValueError(f"gait {task.gait!r} of the config is not registered (newton_skate.tasks.GAITS: "
                          f"{', '.join(GAITS)})")
-    return AMPRunnerCfg(experiment_name=entry.experiment_name, amp=AMPCfg.from_task(task.amp),
+    return AMPRunnerCfg(experiment_name=entry.experiment_name, amp=DiscriminatorTrainingCfg.from_task(task.amp),
                         init_noise_std=entry.init_noise_std)
 
 

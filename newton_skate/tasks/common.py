@@ -227,10 +227,10 @@ class TerminationCfg:
 
 
 @dataclass(kw_only=True)
-class AmpCfg:
+class AmpConstantsCfg:
     """AMP constants of the gait (the paper's values): r = amp_reward_weight r_amp + task_reward_weight r_task.
 
-    The one place they are set: training copies them into the learner config (``AMPCfg.from_task`` in
+    The one place they are set: training copies them into the learner config (``DiscriminatorTrainingCfg.from_task`` in
     ``newton_skate/amp/runner_cfg.py``), so a value changed here changes the discriminator and the reward mix.
     The formulas live in ``newton_skate/amp/discriminator.py`` and ``amp_ppo.py``.
     """
@@ -266,7 +266,7 @@ class SkateTaskCfg:
     domain_randomization: DomainRandomizationCfg = field(default_factory=DomainRandomizationCfg)
     terminations: TerminationCfg = field(default_factory=TerminationCfg)
     reset: ResetCfg = field(default_factory=ResetCfg)
-    amp: AmpCfg = field(default_factory=AmpCfg)
+    amp: AmpConstantsCfg = field(default_factory=AmpConstantsCfg)
     only_positive_rewards: bool = True
     """Clip the task reward of each step at zero (legged_gym's ``only_positive_rewards``): with the paper's weights
     the penalties under exploration noise outweigh survival and tracking, and a policy whose living steps cost

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from newton_skate.tasks.common import (
     ActionCfg,
-    AmpCfg,
+    AmpConstantsCfg,
     CommandCfg,
     RewardParamsCfg,
     SkateTaskCfg,
@@ -74,7 +74,7 @@ def pump_glide_cfg(*, evaluation: bool = False) -> PumpGlideCfg:
         ),
         actions=ActionCfg(action_scale=PUMP_ACTION_RANGES),
         commands=CommandCfg(),  # hold 0-2 s, v_x ~ U[0.2, 0.7] m/s, stop 9-12 s
-        amp=AmpCfg(amp_reward_weight=0.40, task_reward_weight=0.60, motion_file="data/motions/pump_glide.npz"),
+        amp=AmpConstantsCfg(amp_reward_weight=0.40, task_reward_weight=0.60, motion_file="data/motions/pump_glide.npz"),
     )
     if evaluation:
         make_evaluation(cfg)

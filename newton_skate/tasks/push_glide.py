@@ -13,7 +13,7 @@ from newton_skate.kernels.commands import CommandMode
 from newton_skate.kernels.curriculum import CurriculumEntry
 from newton_skate.tasks.common import (
     ActionCfg,
-    AmpCfg,
+    AmpConstantsCfg,
     CommandCfg,
     RewardParamsCfg,
     SkateTaskCfg,
@@ -106,7 +106,7 @@ def push_glide_cfg(*, evaluation: bool = False) -> PushGlideCfg:
         commands=CommandCfg(mode=CommandMode.PUSH_RESAMPLE, period=12.0, start_hold=0.0, stop_hold=0.0,
                             lin_vel_x=(0.0, 2.0), lin_vel_y=(0.0, 0.0), ang_vel_z=(-0.2, 0.2)),
         curricula=push_glide_curricula(),
-        amp=AmpCfg(amp_reward_weight=0.45, task_reward_weight=0.55, motion_file="data/motions/push_glide.npz"),
+        amp=AmpConstantsCfg(amp_reward_weight=0.45, task_reward_weight=0.55, motion_file="data/motions/push_glide.npz"),
     )
     if evaluation:
         make_evaluation(cfg)

@@ -39,11 +39,12 @@ DISCRIMINATOR_FLAGS = {
     "disc_weight_decay": "weight_decay",
     "disc_output_weight_decay": "output_weight_decay",
 }
-"""``TrainArgs`` field -> the ``AMPCfg`` field it overrides."""
+"""``TrainArgs`` field -> the ``DiscriminatorTrainingCfg`` field it overrides."""
 
 
 def discriminator_overrides(args: TrainArgs) -> dict:
-    """Return the ``AMPCfg`` fields set by the ``--disc-*`` flags; raise ``CliError`` naming a bad flag."""
+    """Return the ``DiscriminatorTrainingCfg`` fields set by the ``--disc-*`` flags; raise ``CliError`` naming a bad
+    flag."""
     overrides = {}
     for arg_name, cfg_name in DISCRIMINATOR_FLAGS.items():
         value = getattr(args, arg_name)

@@ -18,7 +18,7 @@ from typing import Annotated, Literal
 import tyro
 
 from newton_skate import REPO_ROOT
-from newton_skate.amp.runner_cfg import AMPCfg, AMPRunnerCfg
+from newton_skate.amp.runner_cfg import AMPRunnerCfg, DiscriminatorTrainingCfg
 from newton_skate.cli import default_hint
 from newton_skate.tasks import Gait
 
@@ -26,7 +26,8 @@ GPU_DEFAULT_ENVS = 4096
 CPU_DEFAULT_ENVS = 64
 CPU_DEFAULT_ITERATIONS = 10
 """A smoke-size CPU run (10-18 s per 64-env iteration on 2 cores, 2026-12-16); the paper's run needs a GPU."""
-_AMP_DEFAULTS = {f.name: f.default for f in dataclasses.fields(AMPCfg) if f.default is not dataclasses.MISSING}
+_AMP_DEFAULTS = {f.name: f.default for f in dataclasses.fields(DiscriminatorTrainingCfg)
+                 if f.default is not dataclasses.MISSING}
 _LEARNER_DEFAULTS = {f.name: f.default for f in dataclasses.fields(AMPRunnerCfg)
                      if f.default is not dataclasses.MISSING}
 
@@ -123,20 +124,20 @@ class PerformanceOptions:
 
 @dataclass(kw_only=True)
 class DiscriminatorOptions:
-    """How hard the AMP discriminator trains, set against saturation (AMPCfg fields; docs/amp.md)."""
+    """How hard the AMP discriminator trains, set against saturation (DiscriminatorTrainingCfg fields; docs/amp.md)."""
 
     disc_updates: Annotated[int | None, _amp_default("num_updates_per_iteration")] = None
-    """D mini-batches (optimizer steps) per iteration (AMPCfg.num_updates_per_iteration)."""
+    """D mini-batches (optimizer steps) per iteration (DiscriminatorTrainingCfg.num_updates_per_iteration)."""
     disc_batch_size: Annotated[int | None, _amp_default("batch_size")] = None
-    """Policy windows (and as many reference windows) per D mini-batch (AMPCfg.batch_size)."""
+    """Policy windows (and as many reference windows) per D mini-batch (DiscriminatorTrainingCfg.batch_size)."""
     disc_lr: Annotated[float | None, _amp_default("learning_rate")] = None
-    """D learning rate (AMPCfg.learning_rate)."""
+    """D learning rate (DiscriminatorTrainingCfg.learning_rate)."""
     disc_logit_reg: Annotated[float | None, _amp_default("logit_reg_weight")] = None
-    """Weight of ||W_out||^2 of D's output layer added to L_D (AMPCfg.logit_reg_weight)."""
+    """Weight of ||W_out||^2 of D's output layer added to L_D (DiscriminatorTrainingCfg.logit_reg_weight)."""
     disc_weight_decay: Annotated[float | None, _amp_default("weight_decay")] = None
-    """Weight decay of D's hidden layers (AMPCfg.weight_decay)."""
+    """Weight decay of D's hidden layers (DiscriminatorTrainingCfg.weight_decay)."""
     disc_output_weight_decay: Annotated[float | None, _amp_default("output_weight_decay")] = None
-    """Weight decay of D's output layer (AMPCfg.output_weight_decay)."""
+    """Weight decay of D's output layer (DiscriminatorTrainingCfg.output_weight_decay)."""
 
 
 @dataclass(kw_only=True)

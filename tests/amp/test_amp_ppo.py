@@ -364,7 +364,8 @@ def test_two_ranks_stay_identical(tmp_path):
 
 
 def saturation_runner(env, **amp_fields) -> OnPolicyRunner:
-    """The tiny runner of :func:`tiny_train_cfg` (PPO: 2 epochs x 2 mini-batches) with ``AMPCfg`` overrides."""
+    """The tiny runner of :func:`tiny_train_cfg` (PPO: 2 epochs x 2 mini-batches) with ``DiscriminatorTrainingCfg``
+    overrides."""
     cfg = amp_runner_cfg("pump")
     cfg.num_steps_per_env = 8
     cfg.actor_hidden_dims = cfg.critic_hidden_dims = (32, 32)

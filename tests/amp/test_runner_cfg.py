@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from newton_skate.amp.amp_ppo import AMPPPO
-from newton_skate.amp.runner_cfg import AMPCfg, amp_runner_cfg, build_train_cfg
+from newton_skate.amp.runner_cfg import DiscriminatorTrainingCfg, amp_runner_cfg, build_train_cfg
 from newton_skate.tasks import GAITS
 
 from .conftest import PointMassEnv
@@ -30,7 +30,7 @@ def test_gait_configs_carry_the_papers_amp_constants(gait):
 
 
 def test_learner_amp_constants_have_no_defaults_of_their_own():
-    required = {f.name for f in dataclasses.fields(AMPCfg) if f.default is dataclasses.MISSING
+    required = {f.name for f in dataclasses.fields(DiscriminatorTrainingCfg) if f.default is dataclasses.MISSING
                 and f.default_factory is dataclasses.MISSING}
     assert required == {"amp_reward_weight", "task_reward_weight", "c_amp", "eta", "lambda_gp"}
 
@@ -94,7 +94,7 @@ def test_train_cfg_dict_has_the_runner_keys(gait):
     assert train_cfg["actor"]["distribution_cfg"]["class_name"] == "GaussianDistribution"
     # The AMP block survives the dict round trip, and the dict dumps to JSON (train.py logs it)
     cfg = amp_runner_cfg(gait)
-    assert AMPCfg.from_dict(train_cfg["algorithm"]["amp_cfg"]) == cfg.amp
+    assert DiscriminatorTrainingCfg.from_dict(train_cfg["algorithm"]["amp_cfg"]) == cfg.amp
     assert json.loads(json.dumps(train_cfg)) == train_cfg
     # speed options pass through to rsl-rl's own keys
     cfg.ppo.use_mixed_precision, cfg.torch_compile_mode = True, "default"
@@ -113,12 +113,12 @@ def test_train_cfg_dict_dumps_to_yaml():
                                               ("weight_decay", float("nan")), ("output_weight_decay", -1.0)])
 def test_bad_discriminator_training_settings_are_refused_naming_the_field(field, value):
     amp = amp_runner_cfg("pump").amp
-    with pytest.raises(ValueError, match=f"AMPCfg.{field} must be"):
+    with pytest.raises(ValueError, match=f"DiscriminatorTrainingCfg.{field} must be"):
         dataclasses.replace(amp, **{field: value})
 
 
 def test_amp_config_dict_of_an_older_learner_is_refused_by_name():
     values = dataclasses.asdict(amp_runner_cfg("pump").amp)
     values["num_mini_batches"] = None  # D's batches before they had their own fields
-    with pytest.raises(ValueError, match=r"unknown AMPCfg fields \['num_mini_batches'\]"):
-        AMPCfg.from_dict(values)
+    with pytest.raises(ValueError, match=r"unknown DiscriminatorTrainingCfg fields \['num_mini_batches'\]"):
+        DiscriminatorTrainingCfg.from_dict(values)

@@ -17,7 +17,7 @@ def test_settings_are_amp_config_overrides_on_a_preset():
     name, mine = parse_setting("old_lr:base=old,learning_rate=2.5e-5,num_updates_per_iteration=3,optimizer=adamw")
     assert name == "old_lr" and mine == {**PRESETS["old"], "learning_rate": 2.5e-5, "num_updates_per_iteration": 3,
                                          "optimizer": "adamw"}
-    for preset in PRESETS:  # every preset is a valid AMPCfg once the old-batch sentinel is resolved
+    for preset in PRESETS:  # every preset is a valid DiscriminatorTrainingCfg once the old-batch sentinel is resolved
         values = {k: (64 if v == OLD_BATCH else v) for k, v in PRESETS[preset].items()}
         dataclasses.replace(amp_runner_cfg("pump").amp, **values)
     with pytest.raises(ValueError, match="unknown setting 'nope'"):
