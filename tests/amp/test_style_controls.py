@@ -6,7 +6,7 @@ import pytest
 import torch
 from newton_skate.amp.amp_ppo import per_feature
 from newton_skate.amp.discriminator import Discriminator
-from newton_skate.amp.runner_cfg import AMPCfg
+from newton_skate.amp.runner_cfg import DiscriminatorTrainingCfg
 from newton_skate.kernels.amp import AMP_FRAME_SIZE, AMP_FRAME_TERMS, AMP_WINDOW_LENGTH
 
 DIM = AMP_FRAME_SIZE * AMP_WINDOW_LENGTH
@@ -40,7 +40,7 @@ def test_the_floor_holds_the_std_of_nearly_constant_features_up():
 
 def test_config_refuses_a_floor_of_the_wrong_length():
     with pytest.raises(ValueError, match="one per AMP frame"):
-        AMPCfg(amp_reward_weight=0.4, task_reward_weight=0.6, c_amp=2.0, eta=0.4, lambda_gp=10.0,
+        DiscriminatorTrainingCfg(amp_reward_weight=0.4, task_reward_weight=0.6, c_amp=2.0, eta=0.4, lambda_gp=10.0,
                normalizer_std_floor=(0.1, 0.2))
 
 
