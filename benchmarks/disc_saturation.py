@@ -49,7 +49,7 @@ PRESETS: dict[str, dict] = {
     "updates_1": {"num_updates_per_iteration": 1},
     "logit_reg": {"logit_reg_weight": 0.01},
     "weight_decay": {"weight_decay": 1e-3, "output_weight_decay": 1e-1},
-    "no_velocities": {"zero_blocks": ("joint_vel", "root_ang_vel")},
+    "no_velocities": {"zero_blocks": ("joint_vel", "root_ang_vel_base")},
 }
 """Named settings: ``DiscriminatorTrainingCfg`` overrides of the gait's learner config (``default``: none, today's
 defaults;

@@ -277,19 +277,25 @@ def run_train(args: TrainArgs) -> Path:
     return log_dir
 
 
+UNTRAINED_INTERRUPT = ("[newton-skate] interrupted before the first update finished: nothing saved (the weights were "
+                       "still the untrained initial ones)")
+
+
 def save_interrupted(runner, log_dir: Path) -> None:
     """Ctrl-C during ``learn``: save the last finished iteration's checkpoint and close the writer, so the run
     folder holds valid outputs to resume from. Before the first update of a fresh run there is nothing worth
     resuming (the weights are the random initial ones): nothing is saved and train.py removes the folder."""
     if getattr(runner.logger, "writer", None) is None:
-        return  # interrupted before rsl-rl opened the run (nothing of it to save)
+        # interrupted before rsl-rl opened the run (e.g. in the normalizer warm-up): nothing of it to save
+        if runner.iterations_done == 0:
+            print(UNTRAINED_INTERRUPT, flush=True)
+        return
     writer = runner.logger.writer
     runner.logger.stop_logging_writer()
     if hasattr(writer, "close"):  # TensorBoard's SummaryWriter: flush the events file
         writer.close()
     if runner.iterations_done == 0:
-        print("[newton-skate] interrupted before the first update finished: nothing saved (the weights were still "
-              "the untrained initial ones)", flush=True)
+        print(UNTRAINED_INTERRUPT, flush=True)
         return
     path = log_dir / f"model_{runner.current_learning_iteration}.pt"
     runner.save(str(path))

@@ -18,7 +18,8 @@ def test_settings_are_amp_config_overrides_on_a_preset():
     assert name == "old_lr" and mine == {**PRESETS["old"], "learning_rate": 2.5e-5, "num_updates_per_iteration": 3,
                                          "optimizer": "adamw"}
     for preset in PRESETS:  # every preset is a valid DiscriminatorTrainingCfg once the old-batch sentinel is resolved
-        values = {k: (64 if v == OLD_BATCH else v) for k, v in PRESETS[preset].items()}
+        values = {k: (64 if v == OLD_BATCH else v) for k, v in PRESETS[preset].items()
+                  if k != "zero_blocks"}  # the benchmark's own key (block_mask), not a config field
         dataclasses.replace(amp_runner_cfg("pump").amp, **values)
     with pytest.raises(ValueError, match="unknown setting 'nope'"):
         parse_setting("nope")
@@ -36,3 +37,17 @@ def test_report_table_shows_the_requested_iterations_and_the_last_one():
     assert len(lines) == 2 + 3  # header, rule, iterations 0, 4 and the last reached (6)
     assert lines[2].startswith("| a | 4 x 1024 | 0 | 4 | 0.00 |")
     assert lines[4].startswith("| a | 4 x 1024 | 6 | 28 | 3.00 |")
+
+
+def test_zero_blocks_masks_the_named_blocks_of_every_frame():
+    from benchmarks.disc_saturation import block_mask
+    from newton_skate.kernels.amp import AMP_FRAME_SIZE
+
+    name, setting = parse_setting("nv:zero_blocks=joint_vel+root_ang_vel_base,normalizer_std_floor=0/0.5/0/0/0.3")
+    assert setting["zero_blocks"] == ("joint_vel", "root_ang_vel_base")
+    assert setting["normalizer_std_floor"] == (0.0, 0.5, 0.0, 0.0, 0.3)
+    mask = block_mask(setting["zero_blocks"], 5 * AMP_FRAME_SIZE).view(5, AMP_FRAME_SIZE)
+    assert mask[:, 21:42].sum() == 0 and mask[:, 57:60].sum() == 0
+    assert mask[:, :21].min() == 1 and mask[:, 42:57].min() == 1
+    with pytest.raises(ValueError, match="unknown blocks"):
+        block_mask(("elbows",), 5 * AMP_FRAME_SIZE)

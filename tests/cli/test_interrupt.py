@@ -55,7 +55,8 @@ def test_interrupted_training_saves_a_checkpoint_to_resume_from(tmp_path, monkey
 
     def step_then_interrupt(self, actions):
         calls["n"] += 1
-        if calls["n"] == 10:  # in the third iteration (4 steps each): rsl-rl saved only model_0.pt by itself
+        # the normalizer warm-up takes one rollout (4 steps), then the third iteration: rsl-rl saved only model_0.pt
+        if calls["n"] == 14:
             raise KeyboardInterrupt
         return step(self, actions)
 
