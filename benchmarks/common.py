@@ -20,6 +20,7 @@ import torch
 import warp as wp
 
 from newton_skate.robot.skate import WheelModel, WheelModelKind
+from newton_skate.tasks import pump_glide
 
 GIB = float(1 << 30)
 NAN = float("nan")
@@ -41,7 +42,7 @@ class BenchmarkSettings:
     """Untimed PPO+AMP iterations before the timed ones."""
     num_steps_per_env: int | None = None
     """Rollout length per iteration; None: the gait's runner config (24)."""
-    gait: str = "pump"
+    gait: str = pump_glide.NAME
     """Task whose env and learner are benchmarked (``newton_skate.tasks.GAITS`` key)."""
     device: str | None = None
     """Warp/torch device; None picks CUDA when available."""
@@ -80,9 +81,10 @@ class BenchmarkSettings:
     num_mini_batches: int | None = None
     """PPO mini-batches per epoch (runner config 4)."""
     disc_updates: int | None = None
-    """Discriminator optimizer steps per iteration (``AMPCfg.num_updates_per_iteration``)."""
+    """Discriminator optimizer steps per iteration (``DiscriminatorTrainingCfg.num_updates_per_iteration``)."""
     disc_batch_size: int | None = None
-    """Policy windows (and as many reference windows) per discriminator step (``AMPCfg.batch_size``)."""
+    """Policy windows (and as many reference windows) per discriminator step
+    (``DiscriminatorTrainingCfg.batch_size``)."""
     fused_adam: bool = False
     """Rebuild PPO's and D's Adam optimizers with ``fused=True`` (torch's fused kernel, CUDA or CPU)."""
     torch_compile_mode: str | None = None

@@ -31,6 +31,7 @@ import numpy as np
 import tyro
 
 from newton_skate import REPO_ROOT
+from newton_skate.tasks import GAIT_NAMES
 
 COLUMNS = {
     "iteration": lambda it: it["iteration"],
@@ -66,7 +67,8 @@ SIGNALS = ("episode_length_s", "move_forward_speed", "move_speed_ratio", "move_t
 class Args:
     """CPU learning gate (module docstring)."""
 
-    gaits: tuple[str, ...] = ("pump", "push")
+    gaits: tuple[str, ...] = GAIT_NAMES
+    """Gaits to train (default: every registered one)."""
     minutes: float = 6.0
     """Training wall clock per run (train.py --max-minutes; start-up comes on top). Both runs of a gait share the
     machine, so they see the same load."""
@@ -187,7 +189,7 @@ def write_figure(results: dict[str, dict[str, list[dict]]], path: Path, baseline
 
 
 def main(args: Args) -> None:
-    from newton_skate.relay.handover import read_iterations
+    from newton_skate.amp.iteration_log import read_iterations
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     log_root = args.out_dir / "runs"

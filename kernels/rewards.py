@@ -25,10 +25,10 @@ Public API: ``PUMP_GLIDE_TERMS``, ``PUSH_GLIDE_TERMS`` (term functions in the pa
 from __future__ import annotations
 
 import warp as wp
+
 from newton_skate.kernels.filters import VelocityFilterState
 from newton_skate.kernels.frame import RobotConstants, RobotFrame
 from newton_skate.kernels.math import (
-    DT_CONTROL,
     KEY_POINT_LEFT_FOOT,
     KEY_POINT_RIGHT_FOOT,
     NUM_CONTROLLED_JOINTS,
@@ -194,7 +194,7 @@ def dof_acc_l2(x: RewardInputs, world: int) -> float:
     """sum_j ((qdot_j - qdot_j^prev) / dt)^2, docs/rewards.md#dof_acc_l2."""
     total = float(0.0)
     for j in range(wp.static(NUM_CONTROLLED_JOINTS)):
-        acc = (x.frame.joint_vel[world, j] - x.frame.prev_joint_vel[world, j]) / wp.static(DT_CONTROL)
+        acc = (x.frame.joint_vel[world, j] - x.frame.prev_joint_vel[world, j]) / x.constants.control_dt
         total += acc * acc
     return total
 
@@ -332,7 +332,21 @@ PUSH_GLIDE_TERMS = (
     track_lin_vel_y_l2, track_ang_vel_z_l2,
 )
 """Push Glide reward table, paper order (23 keys; no feet_too_far)."""
-GAIT_TERMS = {"pump": PUMP_GLIDE_TERMS, "push": PUSH_GLIDE_TERMS}
+TERMS_BY_KEY = {t.key: t for t in (*PUMP_GLIDE_TERMS, *PUSH_GLIDE_TERMS)}
+"""Every reward term by its paper key: a gait's table is its weights dataclass, whose field names pick the terms."""
+
+
+def terms_of(weights: object) -> tuple:
+    """Return the term tuple of a reward-weights config (dataclass field names = keys, in table order).
+
+    Raises:
+        KeyError: a field names no term (docs/rewards.md lists the keys).
+    """
+    keys = tuple(getattr(weights, "__dataclass_fields__", {}) or vars(weights))
+    unknown = [k for k in keys if k not in TERMS_BY_KEY]
+    if unknown:
+        raise KeyError(f"reward weights {unknown} name no reward term; known keys: {sorted(TERMS_BY_KEY)}")
+    return tuple(TERMS_BY_KEY[k] for k in keys)
 
 
 def term_keys(terms) -> tuple[str, ...]:
@@ -355,7 +369,7 @@ def make_rewards_kernel(terms):
         world = wp.tid()
         total = float(0.0)
         for k in range(wp.static(len(terms))):
-            value = wp.static(terms[k])(x, world) * weights[k] * scales[k] * wp.static(DT_CONTROL)
+            value = wp.static(terms[k])(x, world) * weights[k] * scales[k] * x.constants.control_dt
             terms_out[world, k] = value
             total += value
         reward[world] = total

@@ -2,7 +2,8 @@
 
 Reward table: the paper's Table "Task reward weights for Pump Glide and Push Glide" (left half), keys in its
 order and weights exactly (docs/rewards.md keeps a copy checked against the paper's text). Weights are per second
-of simulated time (Isaac Lab convention: the kernel multiplies by dt_control = 0.02 s).
+of simulated time (Isaac Lab convention: the kernel multiplies by the env's control period,
+SimConfig.control_dt = 0.02 s).
 """
 
 from __future__ import annotations
@@ -11,12 +12,15 @@ from dataclasses import dataclass, field
 
 from newton_skate.tasks.common import (
     ActionCfg,
-    AmpCfg,
+    AmpConstantsCfg,
     CommandCfg,
     RewardParamsCfg,
     SkateTaskCfg,
     make_evaluation,
 )
+
+NAME = "pump"
+"""Registry key of this gait (``GAITS``, ``--gait``, ``cfg.gait``); tables keyed by gait use this constant."""
 
 
 PUMP_ACTION_RANGES: tuple[float, ...] = (
@@ -57,7 +61,7 @@ class PumpGlideRewardWeights:
 class PumpGlideCfg(SkateTaskCfg):
     """Pump Glide task: 12 s episodes with one hold-move-stop speed profile."""
 
-    gait: str = "pump"
+    gait: str = NAME
     rewards: PumpGlideRewardWeights = field(default_factory=PumpGlideRewardWeights)
 
 
@@ -70,7 +74,7 @@ def pump_glide_cfg(*, evaluation: bool = False) -> PumpGlideCfg:
         ),
         actions=ActionCfg(action_scale=PUMP_ACTION_RANGES),
         commands=CommandCfg(),  # hold 0-2 s, v_x ~ U[0.2, 0.7] m/s, stop 9-12 s
-        amp=AmpCfg(amp_reward_weight=0.40, task_reward_weight=0.60, motion_file="data/motions/pump_glide.npz"),
+        amp=AmpConstantsCfg(amp_reward_weight=0.40, task_reward_weight=0.60, motion_file="data/motions/pump_glide.npz"),
     )
     if evaluation:
         make_evaluation(cfg)

@@ -13,12 +13,15 @@ from newton_skate.kernels.commands import CommandMode
 from newton_skate.kernels.curriculum import CurriculumEntry
 from newton_skate.tasks.common import (
     ActionCfg,
-    AmpCfg,
+    AmpConstantsCfg,
     CommandCfg,
     RewardParamsCfg,
     SkateTaskCfg,
     make_evaluation,
 )
+
+NAME = "push"
+"""Registry key of this gait (``GAITS``, ``--gait``, ``cfg.gait``); tables keyed by gait use this constant."""
 
 
 PUSH_ACTION_RANGES: tuple[float, ...] = (
@@ -87,7 +90,7 @@ def push_glide_curricula() -> tuple[CurriculumEntry, ...]:
 class PushGlideCfg(SkateTaskCfg):
     """Push Glide task: commands resampled every 12 s in 20 s episodes."""
 
-    gait: str = "push"
+    gait: str = NAME
     rewards: PushGlideRewardWeights = field(default_factory=PushGlideRewardWeights)
 
 
@@ -103,7 +106,7 @@ def push_glide_cfg(*, evaluation: bool = False) -> PushGlideCfg:
         commands=CommandCfg(mode=CommandMode.PUSH_RESAMPLE, period=12.0, start_hold=0.0, stop_hold=0.0,
                             lin_vel_x=(0.0, 2.0), lin_vel_y=(0.0, 0.0), ang_vel_z=(-0.2, 0.2)),
         curricula=push_glide_curricula(),
-        amp=AmpCfg(amp_reward_weight=0.45, task_reward_weight=0.55, motion_file="data/motions/push_glide.npz"),
+        amp=AmpConstantsCfg(amp_reward_weight=0.45, task_reward_weight=0.55, motion_file="data/motions/push_glide.npz"),
     )
     if evaluation:
         make_evaluation(cfg)

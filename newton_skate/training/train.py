@@ -39,11 +39,12 @@ DISCRIMINATOR_FLAGS = {
     "disc_weight_decay": "weight_decay",
     "disc_output_weight_decay": "output_weight_decay",
 }
-"""``TrainArgs`` field -> the ``AMPCfg`` field it overrides."""
+"""``TrainArgs`` field -> the ``DiscriminatorTrainingCfg`` field it overrides."""
 
 
 def discriminator_overrides(args: TrainArgs) -> dict:
-    """Return the ``AMPCfg`` fields set by the ``--disc-*`` flags; raise ``CliError`` naming a bad flag."""
+    """Return the ``DiscriminatorTrainingCfg`` fields set by the ``--disc-*`` flags; raise ``CliError`` naming a bad
+    flag."""
     overrides = {}
     for arg_name, cfg_name in DISCRIMINATOR_FLAGS.items():
         value = getattr(args, arg_name)
@@ -108,7 +109,7 @@ def check_train_args(args) -> None:
 def resolve_overrides(args) -> list[str]:
     """The run's ``--set`` list: a resumed run's stored overrides, then the given ones (a key given again takes its
     new value); each is checked against fresh configs here, before anything is built."""
-    from newton_skate.amp.runner_cfg import RUNNER_CFGS
+    from newton_skate.amp.runner_cfg import amp_runner_cfg
     from newton_skate.checkpoints.files import stored_overrides
     from newton_skate.tasks import GAITS
     from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override
@@ -117,7 +118,7 @@ def resolve_overrides(args) -> list[str]:
     texts = merge_overrides(stored, getattr(args, "overrides", ()))
     overrides = [parse_override(text) for text in texts]
     env_cfg = apply_overrides(GAITS[args.gait](), overrides, tree="env")
-    apply_overrides(RUNNER_CFGS[args.gait](env_cfg), overrides, tree="learner")
+    apply_overrides(amp_runner_cfg(env_cfg), overrides, tree="learner")
     return texts
 
 
@@ -144,7 +145,7 @@ def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--
 
 def build_run(args: TrainArgs):
     """Create (env, runner, dataset, log_dir) for ``args``; every input is validated with a clear message."""
-    from newton_skate.amp.runner_cfg import RUNNER_CFGS, build_train_cfg
+    from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
     from newton_skate.checkpoints.runner import ResumableRunner
     from newton_skate.env.contract import policy_contract
     from newton_skate.env.skate_env import SkateEnv
@@ -172,7 +173,7 @@ def build_run(args: TrainArgs):
     motion_path = args.motion_file or (REPO_ROOT / env_cfg.amp.motion_file)
     dataset = MotionDataset(motion_path, device=device, seed=args.seed + rank)
 
-    learner = RUNNER_CFGS[args.gait](env_cfg)  # AMP constants from the gait config's amp block
+    learner = amp_runner_cfg(env_cfg)  # AMP constants from the gait config's amp block
     learner.seed = args.seed + rank
     learner.logger = args.logger
     if args.max_iterations is not None:
@@ -276,19 +277,25 @@ def run_train(args: TrainArgs) -> Path:
     return log_dir
 
 
+UNTRAINED_INTERRUPT = ("[newton-skate] interrupted before the first update finished: nothing saved (the weights were "
+                       "still the untrained initial ones)")
+
+
 def save_interrupted(runner, log_dir: Path) -> None:
     """Ctrl-C during ``learn``: save the last finished iteration's checkpoint and close the writer, so the run
     folder holds valid outputs to resume from. Before the first update of a fresh run there is nothing worth
     resuming (the weights are the random initial ones): nothing is saved and train.py removes the folder."""
     if getattr(runner.logger, "writer", None) is None:
-        return  # interrupted before rsl-rl opened the run (nothing of it to save)
+        # interrupted before rsl-rl opened the run (e.g. in the normalizer warm-up): nothing of it to save
+        if runner.iterations_done == 0:
+            print(UNTRAINED_INTERRUPT, flush=True)
+        return
     writer = runner.logger.writer
     runner.logger.stop_logging_writer()
     if hasattr(writer, "close"):  # TensorBoard's SummaryWriter: flush the events file
         writer.close()
     if runner.iterations_done == 0:
-        print("[newton-skate] interrupted before the first update finished: nothing saved (the weights were still "
-              "the untrained initial ones)", flush=True)
+        print(UNTRAINED_INTERRUPT, flush=True)
         return
     path = log_dir / f"model_{runner.current_learning_iteration}.pt"
     runner.save(str(path))
@@ -323,10 +330,11 @@ def resume_summary(resumed: dict) -> str:
 
 def _env_steps_in_run(run_dir: Path, iterations: int | None) -> int | None:
     """Env steps of the first ``iterations`` iterations logged in ``run_dir/iterations.jsonl`` (None: no log)."""
-    log = run_dir / "iterations.jsonl"
-    if iterations is None or not log.is_file():
+    from newton_skate.amp.iteration_log import ITERATIONS_FILENAME, read_iterations
+
+    if iterations is None or not (run_dir / ITERATIONS_FILENAME).is_file():
         return None
-    rows = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    rows = read_iterations(run_dir)
     return int(sum(row.get("env_steps", 0) for row in rows if row.get("iteration", 0) < iterations))
 
 

@@ -13,12 +13,12 @@ import dataclasses
 import numpy as np
 import pytest
 import warp as wp
+
 from newton_skate.kernels import amp, commands, curriculum, filters, observations, reward_state, rewards, terminations
 from newton_skate.kernels.math import launch_advance_counter
-
 from newton_skate.tasks import GAITS
 
-from .reference import constants_arrays, constants_from_arrays, frame_from_arrays, random_frame_arrays
+from .reference import CONTROL_DT, constants_arrays, constants_from_arrays, frame_from_arrays, random_frame_arrays
 
 
 class _Pipeline:
@@ -33,7 +33,7 @@ class _Pipeline:
         self.constants = constants_from_arrays(constants_arrays(rng, num_worlds), device)
         self.filters = filters.VelocityFilterState.allocate(num_worlds, device=device)
         self.reward_state = reward_state.RewardState.allocate(num_worlds, device=device)
-        self.terms = rewards.GAIT_TERMS[gait]
+        self.terms = rewards.terms_of(GAITS[gait]().rewards)
         keys = rewards.term_keys(self.terms)
         self.kernel = rewards.make_rewards_kernel(self.terms)
         self.inputs = rewards.make_reward_inputs(self.frame, self.constants, self.filters, self.reward_state,
@@ -44,7 +44,7 @@ class _Pipeline:
         t = cfg.terminations
         self.term_params = terminations.make_termination_params(
             min_base_height=t.min_base_height, max_tilt=t.max_tilt, episode_length=cfg.episode_length,
-            terminate_on_contact=t.terminate_on_contact)
+            terminate_on_contact=t.terminate_on_contact, control_dt=CONTROL_DT)
         c = cfg.commands
         self.command_params = commands.make_command_params(
             mode=c.mode, period=c.period, start_hold=c.start_hold, stop_hold=c.stop_hold, lin_vel_x=c.lin_vel_x,

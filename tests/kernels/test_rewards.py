@@ -7,11 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 import warp as wp
-from newton_skate.kernels import filters, reward_state, rewards
 
+from newton_skate.kernels import filters, reward_state, rewards
 from newton_skate.tasks import GAITS
 
 from .reference import (
+    CONTROL_DT,
     constants_arrays,
     constants_from_arrays,
     foot_contact,
@@ -23,7 +24,7 @@ from .reference import (
     rotate_inv,
 )
 
-DT = 0.02
+DT = CONTROL_DT
 RTOL, ATOL = 1e-5, 1e-5  # float32 kernels vs float64 references; ATOL for terms near 0
 
 
@@ -152,7 +153,7 @@ def test_reward_state_sequence_and_reset(device, rng):
 @pytest.mark.parametrize("gait", ["pump", "push"])
 def test_every_term_and_weighted_sum(device, rng, gait):
     num_worlds = 32
-    terms = rewards.GAIT_TERMS[gait]
+    terms = rewards.terms_of(GAITS[gait]().rewards)
     keys = rewards.term_keys(terms)
     p = _params(feet_min_distance=0.1, feet_max_distance=0.2)  # random key points cross both thresholds
     c = constants_arrays(rng, num_worlds)
