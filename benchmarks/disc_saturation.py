@@ -91,6 +91,8 @@ class Args:
     """Stop a setting after the iteration that ends past this budget (CPU: keep each run short)."""
     threads: int = 1
     """torch CPU threads (1 is fastest on a shared machine)."""
+    set: tuple[str, ...] = ()
+    """train.py ``--set KEY=VALUE`` overrides of the collecting run (e.g. the policy's initial std)."""
     report: bool = False
     """Only print the Markdown table of the CSV already in ``out`` (D_gap, r_amp at a few iterations per setting)."""
 
@@ -142,7 +144,7 @@ def collect_windows(args: Args) -> tuple[torch.Tensor, object]:
     log_root = Path(tempfile.mkdtemp(prefix="disc_saturation_"))
     train_args = TrainArgs(gait=args.gait, num_envs=args.num_envs, max_iterations=1, device=args.device,
                            seed=args.seed, log_root=log_root, run_name="collect",
-                           resume=args.checkpoint)
+                           resume=args.checkpoint, overrides=tuple(args.set))
     env, runner, _, _, learner = build_run(train_args)
     alg = runner.alg
     rollouts = []
