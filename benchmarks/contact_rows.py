@@ -362,7 +362,8 @@ def main(argv: list[str] | None = None) -> None:
     """Parse flags, measure, print the tables."""
     wp.config.log_level = logging.WARNING
     wp.config.quiet = True
-    summaries, stages, path = run_contact_rows(tyro.cli(ContactRowsArgs, args=argv))
+    args = tyro.cli(ContactRowsArgs, args=argv, prog="python -m benchmarks.contact_rows")
+    summaries, stages, path = run_contact_rows(args)
     print()
     print(format_summary(summaries))
     if stages:
