@@ -38,18 +38,9 @@ import numpy as np
 import warp as wp
 from newton_skate.kernels.math import NUM_CONTROLLED_JOINTS, NUM_KEY_POINTS, rotate_into_base
 
-AMP_FRAME_SIZE = 60
-"""Values per AMP frame."""
-AMP_WINDOW_LENGTH = 5
-"""Frames per discriminator window (oldest first)."""
-AMP_FRAME_TERMS: tuple[tuple[str, int], ...] = (
-    ("joint_pos", 21),
-    ("joint_vel", 21),
-    ("key_points_base", 12),
-    ("root_lin_vel_base", 3),
-    ("root_ang_vel_base", 3),
-)
-"""(name, size) of the frame's blocks, in layout order."""
+from newton_skate.kernels.layout import AMP_FRAME_SIZE as AMP_FRAME_SIZE
+from newton_skate.kernels.layout import AMP_FRAME_TERMS as AMP_FRAME_TERMS
+from newton_skate.kernels.layout import AMP_WINDOW_LENGTH as AMP_WINDOW_LENGTH
 
 AmpFrame = wp.types.vector(length=AMP_FRAME_SIZE, dtype=wp.float32)
 """One AMP frame as a Warp vector (60 float32)."""

@@ -36,17 +36,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
+from newton_skate.kernels.layout import CommandMode as CommandMode
 from newton_skate.kernels.math import launch_advance_counter, world_rng
 
 MAX_PROFILE_KNOTS = 64
 """Capacity of the profile override arrays."""
-
-
-class CommandMode(enum.IntEnum):
-    """How a gait generates its command."""
-
-    PUMP_PROFILE = 0
-    PUSH_RESAMPLE = 1
 
 
 class CommandOverride(enum.IntEnum):

@@ -24,20 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
-
-
-@dataclass(frozen=True, kw_only=True)
-class CurriculumEntry:
-    """One term's linear schedule."""
-
-    key: str
-    """Reward key the scale applies to."""
-    start_step: int
-    """Simulation step where the ramp starts; ``start_scale`` before it."""
-    end_step: int
-    """Simulation step where the ramp ends; ``end_scale`` after it."""
-    start_scale: float
-    end_scale: float
+from newton_skate.kernels.layout import CurriculumEntry as CurriculumEntry
 
 
 def curriculum_scale(entry: CurriculumEntry, step: int) -> float:

@@ -25,8 +25,7 @@ import warp as wp
 from newton_skate.kernels.frame import RobotFrame
 from newton_skate.kernels.math import rotate_into_yaw_frame
 
-FILTER_ALPHA = 0.1
-"""Weight of the new sample in the paper's filter (v_f = 0.9 v_f + 0.1 v)."""
+from newton_skate.kernels.layout import FILTER_ALPHA as FILTER_ALPHA
 
 
 @dataclass

@@ -22,14 +22,13 @@ Conventions (stated once, here):
 from __future__ import annotations
 
 import warp as wp
-
-NUM_CONTROLLED_JOINTS = 21
-NUM_WHEELS = 8
-WHEELS_PER_FOOT = 4
-NUM_FEET = 2
-NUM_KEY_POINTS = 4
-KEY_POINT_LEFT_FOOT = 2
-KEY_POINT_RIGHT_FOOT = 3
+from newton_skate.kernels.layout import KEY_POINT_LEFT_FOOT as KEY_POINT_LEFT_FOOT
+from newton_skate.kernels.layout import KEY_POINT_RIGHT_FOOT as KEY_POINT_RIGHT_FOOT
+from newton_skate.kernels.layout import NUM_CONTROLLED_JOINTS as NUM_CONTROLLED_JOINTS
+from newton_skate.kernels.layout import NUM_FEET as NUM_FEET
+from newton_skate.kernels.layout import NUM_KEY_POINTS as NUM_KEY_POINTS
+from newton_skate.kernels.layout import NUM_WHEELS as NUM_WHEELS
+from newton_skate.kernels.layout import WHEELS_PER_FOOT as WHEELS_PER_FOOT
 
 vec6 = wp.types.vector(length=6, dtype=wp.float32)
 """Command-filter state (v_x, v_y, v_z, w_x, w_y, w_z)."""

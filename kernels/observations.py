@@ -47,6 +47,11 @@ import numpy as np
 import warp as wp
 from newton_skate.kernels.filters import VelocityFilterState
 from newton_skate.kernels.frame import RobotConstants, RobotFrame
+from newton_skate.kernels.layout import CRITIC_OBS_SIZE as CRITIC_OBS_SIZE
+from newton_skate.kernels.layout import CRITIC_OBS_TERMS as CRITIC_OBS_TERMS
+from newton_skate.kernels.layout import HISTORY_LENGTH as HISTORY_LENGTH
+from newton_skate.kernels.layout import POLICY_FRAME_SIZE as POLICY_FRAME_SIZE
+from newton_skate.kernels.layout import POLICY_OBS_TERMS as POLICY_OBS_TERMS
 from newton_skate.kernels.math import (
     NUM_CONTROLLED_JOINTS,
     NUM_WHEELS,
@@ -57,31 +62,6 @@ from newton_skate.kernels.math import (
     world_rng,
 )
 
-POLICY_OBS_TERMS: tuple[tuple[str, int], ...] = (
-    ("base_ang_vel", 3),
-    ("projected_gravity", 3),
-    ("command", 3),
-    ("joint_pos", NUM_CONTROLLED_JOINTS),
-    ("joint_vel", NUM_CONTROLLED_JOINTS),
-    ("last_action", NUM_CONTROLLED_JOINTS),
-)
-"""(name, size) of the policy frame's terms, in layout order."""
-CRITIC_OBS_TERMS: tuple[tuple[str, int], ...] = (
-    *POLICY_OBS_TERMS,
-    ("base_lin_vel", 3),
-    ("foot_contact", 2),
-    ("wheel_speed", NUM_WHEELS),
-    ("wheel_normal_force", NUM_WHEELS),
-    ("friction", 1),
-    ("base_height", 1),
-    ("filtered_lin_vel", 3),
-    ("filtered_ang_vel", 3),
-)
-"""(name, size) of the critic observation's terms, in layout order."""
-POLICY_FRAME_SIZE = sum(size for _, size in POLICY_OBS_TERMS)
-CRITIC_OBS_SIZE = sum(size for _, size in CRITIC_OBS_TERMS)
-HISTORY_LENGTH = 5
-"""Policy frames in the observation history (oldest first)."""
 NORMAL_FORCE_SCALE = 0.01
 """Critic scaling of wheel normal forces [1/N] (one wheel carries ~40 N standing)."""
 assert POLICY_FRAME_SIZE == 72 and CRITIC_OBS_SIZE == 101

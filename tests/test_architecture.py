@@ -36,3 +36,24 @@ def test_import_contracts_are_kept(tmp_path):
     result = lint_imports(installed_layout(ROOT, tmp_path), ROOT / "pyproject.toml")
     assert result.returncode == 0, result.stdout + result.stderr
     assert "0 broken" in result.stdout
+
+
+def test_the_learner_and_the_gait_configs_run_without_warp():
+    """At run time too (function-level imports included): building every gait's config and learner config, and the
+    learner's per-block AMP settings, loads neither Warp nor Newton (contract ``learner-and-configs-without-warp``)."""
+    code = (
+        "import dataclasses, sys\n"
+        "import newton_skate.amp.amp_ppo, newton_skate.amp.export, newton_skate.amp.runner\n"
+        "from newton_skate.amp.amp_ppo import per_feature\n"
+        "from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg\n"
+        "from newton_skate.tasks import GAITS\n"
+        "for gait in GAITS:\n"
+        "    cfg = amp_runner_cfg(GAITS[gait]())\n"
+        "    cfg.amp = dataclasses.replace(cfg.amp, normalizer_std_floor=(0.0, 0.0, 0.0, 0.0, 0.1))\n"
+        "    build_train_cfg(cfg, GAITS[gait]().actions.action_scale)\n"
+        "assert per_feature((1.0, 2.0, 3.0, 4.0, 5.0), 300).shape == (300,)\n"
+        "print(sorted(name for name in ('warp', 'newton') if name in sys.modules))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]"

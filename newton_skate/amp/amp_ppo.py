@@ -27,10 +27,11 @@ dropped windows is logged per iteration.
 
 Logging (rsl-rl 5.5.1): ``update()`` returns only losses (PPO's, ``discriminator`` = L_D and
 ``discriminator_grad_penalty``), which rsl-rl prints as ``Mean <key> loss`` and writes as ``Loss/<key>``. The AMP and
-reward statistics of the iteration (:data:`ITERATION_STATISTICS`) are not losses; ``update()`` writes them into the
-``extras["log"]`` dict of the rollout's last step. rsl-rl's ``Logger`` keeps that dict by reference until it logs the
-iteration, and writes every ``"/"`` key of it under its own name to TensorBoard and into the console block, so they
-appear as e.g. ``AMP/D_gap`` in both. They are also kept in :attr:`AMPPPO.iteration_statistics`.
+reward statistics of the iteration (:data:`ITERATION_STATISTICS`) are not losses; ``update()`` keeps them in
+:attr:`AMPPPO.iteration_statistics` and writes nothing into the env's ``extras``. The runner
+(:class:`~newton_skate.amp.runner.SkateRunner`) hands them to rsl-rl's ``Logger`` as one more entry of the iteration's
+episode extras, whose every ``"/"`` key the logger writes under its own name to TensorBoard and into the console
+block, so they appear as e.g. ``AMP/D_gap`` in both, and in ``iterations.jsonl``'s ``episode``.
 
 Construction goes through rsl-rl's unchanged ``PPO.construct_algorithm`` (``algorithm.class_name =
 "newton_skate.amp.amp_ppo:AMPPPO"``, ``algorithm.amp_cfg`` forwarded to ``__init__``). The reference motion is data,
@@ -85,7 +86,7 @@ def per_feature(block_values: tuple[float, ...], dim: int) -> torch.Tensor | Non
     ``[dim]`` (frames oldest first); None for ``()``."""
     if not block_values:
         return None
-    from newton_skate.kernels.amp import AMP_FRAME_SIZE, AMP_FRAME_TERMS
+    from newton_skate.kernels.layout import AMP_FRAME_SIZE, AMP_FRAME_TERMS
 
     frame = torch.cat([torch.full((size,), float(v)) for (_, size), v in zip(AMP_FRAME_TERMS, block_values,
                                                                              strict=True)])
@@ -143,8 +144,6 @@ class AMPPPO(PPO):
         self._reward_count = 0
         self._rollout_steps = 0
         self._has_unclipped_task_reward = False
-        self._step_log: dict | None = None
-        """The last step's ``extras`` log dict, held by rsl-rl's logger until it logs the iteration."""
 
     def build_discriminator(self, amp_dim: int) -> None:
         """(Re)build D, its optimizer and the update counter from :attr:`amp_cfg` (a fresh, untrained D)."""
@@ -207,8 +206,6 @@ class AMPPPO(PPO):
         self._rollout_sums += torch.stack([part.to(self._rollout_sums.dtype) for part in parts])
         self._reward_count += rewards.numel()
         self._rollout_steps += 1
-        # rsl-rl's logger stores this dict (by reference) for the iteration's log; update() adds its statistics
-        self._step_log = extras["episode"] if "episode" in extras else extras.setdefault("log", {})
         # r_t = w_amp * r_amp + w_task * r_task
         total = self.amp_cfg.amp_reward_weight * r_amp + self.amp_cfg.task_reward_weight * rewards
         super().process_env_step(obs, total, dones, extras)
@@ -230,7 +227,7 @@ class AMPPPO(PPO):
 
         Besides PPO's keys the dict holds ``discriminator`` (L_D) and ``discriminator_grad_penalty`` (its gradient
         penalty before lambda_gp), means over D's mini-batches. The iteration's AMP and reward statistics
-        (:data:`ITERATION_STATISTICS`) go to :attr:`iteration_statistics` and to the last step's log dict.
+        (:data:`ITERATION_STATISTICS`) go to :attr:`iteration_statistics` (the runner logs them).
         """
         if self.motion_reference is None:
             raise RuntimeError(
@@ -250,12 +247,9 @@ class AMPPPO(PPO):
             loss_dict = super().update()
         self.iteration_statistics = self._iteration_statistics(sums.tolist(), disc_terms) | kl_trace.statistics()
         loss_dict["discriminator"], loss_dict["discriminator_grad_penalty"] = disc_terms[0], disc_terms[3]
-        if self._step_log is not None:
-            self._step_log.update(self.iteration_statistics)
         self._rollout_sums.zero_()
         self._reward_count = 0
         self._rollout_steps = 0
-        self._step_log = None
         return loss_dict
 
     def _recording_kl(self) -> _KLTrace:

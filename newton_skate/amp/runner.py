@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import warp as wp
 from rsl_rl.runners import OnPolicyRunner
 
 from newton_skate.amp.iteration_log import append_iteration
@@ -89,23 +88,21 @@ class SkateRunner(OnPolicyRunner):
 
     @property
     def sim_step_counter(self) -> int:
-        """The env's curriculum simulation-step counter (kernels/curriculum.py), read from the device."""
-        return int(self._step_counter_array().numpy()[0])
+        """The env's curriculum simulation step (``env.curriculum_step``, kernels/curriculum.py)."""
+        return int(self._curriculum_env().curriculum_step)
 
     @sim_step_counter.setter
     def sim_step_counter(self, value: int) -> None:
         value = int(value)
         if not 0 <= value < 2**31:
             raise ValueError(f"sim_step_counter must be in [0, 2^31), got {value}")
-        # in place: a captured CUDA graph keeps reading the same array
-        self._step_counter_array().assign(np.array([value], dtype=np.int32))
+        self._curriculum_env().curriculum_step = value
 
-    def _step_counter_array(self) -> wp.array:
-        buf = getattr(self.env, "buf", None)
-        counter = getattr(buf, "step_counter", None)
-        if counter is None:
-            raise TypeError(f"{type(self.env).__name__} has no buf.step_counter (the curriculum's simulation step)")
-        return counter
+    def _curriculum_env(self):
+        """The env, if it exposes the curriculum's simulation step (SkateEnv's ``curriculum_step`` property)."""
+        if not hasattr(self.env, "curriculum_step"):
+            raise TypeError(f"{type(self.env).__name__} has no curriculum_step (the curriculum's simulation step)")
+        return self.env
 
     def set_learning_rate(self, learning_rate: float) -> None:
         """Set PPO's current (adaptive-schedule) learning rate in the algorithm and every optimizer group."""
@@ -158,7 +155,10 @@ class SkateRunner(OnPolicyRunner):
 
         def log_then_check(*args, **kwargs):
             self.iterations_done = int(kwargs["it"]) + 1
-            summary = self._iteration_summary(**kwargs) if self.logger.writer is not None else None
+            summary = None
+            if self.logger.writer is not None:
+                self._hand_over_iteration_statistics()
+                summary = self._iteration_summary(**kwargs)
             log_iteration(*args, **kwargs)
             if summary is not None:
                 summary["elapsed_s"] = time.monotonic() - started
@@ -184,6 +184,17 @@ class SkateRunner(OnPolicyRunner):
                 self.logger.stop_logging_writer()
         finally:
             self.logger.log = log_iteration
+
+    def _hand_over_iteration_statistics(self) -> None:
+        """Give rsl-rl's logger the learner's statistics of the iteration (``AMPPPO.iteration_statistics``: AMP/*,
+        Reward/*, PPO/*) as one more entry of its episode extras, a dict of the runner's own.
+
+        The logger writes every ``"/"`` key of those entries under its own name to TensorBoard and the console (the
+        mean over the entries that hold it: here the one value), and ``iterations.jsonl``'s ``episode`` is built
+        from the same list, so both show the same keys. Nothing is written into the env's ``extras``."""
+        statistics = getattr(self.alg, "iteration_statistics", None)
+        if statistics:
+            self.logger.ep_extras.append(dict(statistics))
 
     def _iteration_summary(self, *, it: int, collect_time: float, learn_time: float, loss_dict: dict,
                            learning_rate: float, action_std: torch.Tensor, **_) -> dict:

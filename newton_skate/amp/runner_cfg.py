@@ -104,7 +104,7 @@ class DiscriminatorTrainingCfg:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"DiscriminatorTrainingCfg.{name} must be finite and >= 0, got {value}")
-        from newton_skate.kernels.amp import AMP_FRAME_TERMS
+        from newton_skate.kernels.layout import AMP_FRAME_TERMS
 
         for name in ("normalizer_std_floor", "reference_noise_std"):
             values = tuple(getattr(self, name))

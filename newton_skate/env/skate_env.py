@@ -279,6 +279,21 @@ class SkateEnv(VecEnv):
             device=dev,
         )
 
+    # ------------------------------------------------------------------ training state
+
+    @property
+    def curriculum_step(self) -> int:
+        """The curriculum's simulation step (kernels/curriculum.py): env steps taken since training started, all
+        worlds together; the learner saves it in checkpoints and sets it on a resume. Read from the device."""
+        return int(self.buf.step_counter.numpy()[0])
+
+    @curriculum_step.setter
+    def curriculum_step(self, value: int) -> None:
+        if isinstance(value, bool) or int(value) != value or not 0 <= int(value) < 2**31:
+            raise ValueError(f"curriculum_step must be an integer in [0, 2^31), got {value!r}")
+        # in place: a captured CUDA graph keeps reading the same array
+        self.buf.step_counter.assign(np.array([int(value)], dtype=np.int32))
+
     # ------------------------------------------------------------------ VecEnv API
 
     @property

@@ -11,10 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from newton_skate.kernels.commands import CommandMode
-from newton_skate.kernels.curriculum import CurriculumEntry
-from newton_skate.kernels.filters import FILTER_ALPHA
-from newton_skate.kernels.observations import HISTORY_LENGTH, POLICY_OBS_TERMS
+from newton_skate.kernels.layout import FILTER_ALPHA, HISTORY_LENGTH, POLICY_OBS_TERMS, CommandMode, CurriculumEntry
 from newton_skate.robot import t1
 
 

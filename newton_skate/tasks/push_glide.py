@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from newton_skate.kernels.commands import CommandMode
-from newton_skate.kernels.curriculum import CurriculumEntry
+from newton_skate.kernels.layout import CommandMode, CurriculumEntry
 from newton_skate.tasks.common import (
     ActionCfg,
     AmpConstantsCfg,

@@ -22,7 +22,8 @@ class PointMassEnv(VecEnv):
     Observations: ``policy`` = (velocity, command) [world, 4], ``critic`` = (position, velocity, command)
     [world, 6], ``amp`` = the last 5 (position, velocity) frames, oldest first, flattened [world, 20]. A world
     terminates when it leaves the disc of radius ``bound`` and times out after ``max_episode_length`` steps; both
-    reset it, and its closing AMP window is reported in ``extras["terminal_amp_obs"]``.
+    reset it, and its closing AMP window is reported in ``extras["terminal_amp_obs"]``. ``curriculum_step`` counts
+    the env steps (SkateEnv's curriculum simulation step; the runner saves and restores it).
     """
 
     def __init__(
@@ -42,6 +43,7 @@ class PointMassEnv(VecEnv):
         self.velocity = torch.zeros(num_envs, 2)
         self.command = torch.zeros(num_envs, 2)
         self.amp_history = torch.zeros(num_envs, NUM_AMP_FRAMES, AMP_FRAME_DIM)
+        self.curriculum_step = 0
         self._reset(torch.arange(num_envs))
 
     def _frame(self) -> torch.Tensor:
@@ -74,6 +76,7 @@ class PointMassEnv(VecEnv):
         self.velocity += self.dt * acceleration
         self.position += self.dt * self.velocity
         self.episode_length_buf += 1
+        self.curriculum_step += 1
         self.amp_history = torch.cat([self.amp_history[:, 1:], self._frame().unsqueeze(1)], dim=1)
         # Task reward: exp(-||v - v_cmd||^2)
         rewards = torch.exp(-(self.velocity - self.command).square().sum(-1))

@@ -1,4 +1,5 @@
-"""AMPPPO on rsl-rl's own OnPolicyRunner: reward mixing, terminal windows, update, checkpoint resume, export."""
+"""AMPPPO on SkateRunner (rsl-rl's OnPolicyRunner plus checkpoint contract, training state and the iteration log):
+reward mixing, terminal windows, update, logging, checkpoint resume, export."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from rsl_rl.runners import OnPolicyRunner
 
 from newton_skate.amp.amp_ppo import AMPPPO, ITERATION_STATISTICS
 from newton_skate.amp.export import check_onnx_matches_torch, export_policy
+from newton_skate.amp.iteration_log import read_iterations
+from newton_skate.amp.runner import SkateRunner
 from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
 
 from .conftest import AMP_DIM, NUM_AMP_FRAMES, CircleMotion, PointMassEnv
@@ -36,10 +39,15 @@ def tiny_train_cfg(*, mixed_precision: bool = False) -> dict:
     return build_train_cfg(cfg)
 
 
-def make_runner(env, log_dir: str | None = None, *, mixed_precision: bool = False) -> OnPolicyRunner:
-    """Build the runner exactly as train.py does."""
+POINT_MASS_CONTRACT = {"gait": "point_mass", "wheel_model": "none", "layout_signature": "point_mass/4/6/20"}
+"""The policy contract SkateRunner stores in (and checks against) the point mass's checkpoints."""
+
+
+def make_runner(env, log_dir: str | None = None, *, mixed_precision: bool = False) -> SkateRunner:
+    """Build the runner as train.py does (SkateRunner; its learn() warms up the normalizers first)."""
     torch.manual_seed(0)
-    return OnPolicyRunner(env, tiny_train_cfg(mixed_precision=mixed_precision), log_dir=log_dir, device="cpu")
+    return SkateRunner(env, tiny_train_cfg(mixed_precision=mixed_precision), log_dir=log_dir, device="cpu",
+                       contract=POINT_MASS_CONTRACT)
 
 
 def assert_states_equal(actual, expected, path: str = "") -> None:
@@ -144,8 +152,8 @@ def test_update_reports_amp_terms_and_keeps_d_learning_rate(point_mass_env, circ
     assert stats["Reward/task_share"] + stats["Reward/style_share"] == pytest.approx(1.0)
     assert stats["AMP/D_gap"] == pytest.approx(stats["AMP/D_ref"] - stats["AMP/D_policy"])
     assert stats["AMP/nonfinite_windows"] == 0
-    # ... and they ride in the rollout's last log dict, which rsl-rl's logger holds until it logs the iteration
-    assert {k: extras["log"][k] for k in stats} == stats
+    # ... and nothing of them is written into the env's log dicts (the runner hands them to the logger)
+    assert set(extras["log"]) == {"/point_mass/speed"}
     assert all(math.isfinite(v) for v in (*loss_dict.values(), *stats.values()))
     assert any(not torch.equal(a, b) for a, b in zip(d_before, alg.discriminator.parameters(), strict=True))
     # The normalizer saw this rollout's 128 policy windows and 128 reference windows
@@ -281,7 +289,8 @@ def test_motion_reference_must_match_the_amp_window(point_mass_env):
 
 def test_train_checkpoint_resume_export(point_mass_env, circle_motion, tmp_path, capsys):
     log_dir = str(tmp_path / "run")
-    runner = make_runner(point_mass_env(16), log_dir)
+    env = point_mass_env(16)
+    runner = make_runner(env, log_dir)
     runner.alg.set_motion_reference(circle_motion)
     runner.learn(num_learning_iterations=2)
     checkpoints = sorted(os.path.basename(p) for p in glob.glob(os.path.join(log_dir, "model_*.pt")))
@@ -297,6 +306,16 @@ def test_train_checkpoint_resume_export(point_mass_env, circle_motion, tmp_path,
         if key != "Reward/task_unclipped_per_step":  # the point mass has no clip
             assert [e.step for e in events.Scalars(key)] == [0, 1], key
     assert not [tag for tag in events.Tags()["scalars"] if tag.startswith("Loss/") and "reward" in tag]
+    # iterations.jsonl's episode block shows exactly TensorBoard's episode-extra keys, with the learner's values
+    rows = read_iterations(log_dir)
+    assert [row["iteration"] for row in rows] == [0, 1]
+    extras_tags = {tag for tag in events.Tags()["scalars"] if tag.split("/")[0] in ("AMP", "Reward", "PPO", "")}
+    assert {"/point_mass/speed", "AMP/D_gap", "PPO/kl_first"} <= extras_tags
+    for row in rows:
+        assert set(row["episode"]) == extras_tags
+        assert row["episode"]["AMP/D_gap"] == pytest.approx(events.Scalars("AMP/D_gap")[row["iteration"]].value)
+    assert rows[-1]["episode"]["AMP/D_ref"] == pytest.approx(runner.alg.iteration_statistics["AMP/D_ref"])
+    assert rows[-1]["sim_step_counter"] == env.curriculum_step
     # ... and printed them in rsl-rl's console block under the same names, not as losses
     console = capsys.readouterr().out
     assert console.count("AMP/D_gap:") == 2 and console.count("Reward/task_share:") == 2

@@ -48,6 +48,26 @@ def test_observations_are_snapshots_rewards_stay_zero_copy(pump_env):
     assert extras["terminal_amp_obs"].data_ptr() == b.terminal_amp_window.ptr
 
 
+def test_curriculum_step_counts_env_steps_and_a_set_value_drives_the_curriculum():
+    """The public training-state property the learner reads and restores (no Warp on the learner's side)."""
+    env = make_env("push", num_envs=2)
+    assert env.curriculum_step == 0
+    env.step(torch.zeros(2, 21))
+    env.step(torch.zeros(2, 21))
+    assert env.curriculum_step == 2
+    # a resumed step drives the scales: push's support_leg_switch_reward ramps 0.2 -> 1.0 over 5000-32000
+    term = env.term_keys.index("support_leg_switch_reward")
+    env.curriculum_step = 31_999
+    assert int(env.buf.step_counter.numpy()[0]) == 31_999
+    env.step(torch.zeros(2, 21))
+    assert env.curriculum_step == 32_000
+    assert float(env.curriculum_scales.numpy()[term]) == pytest.approx(0.2 + 0.8 * 26_999 / 27_000, rel=1e-5)
+    for bad in (-1, 2**31, 1.5, True):
+        with pytest.raises(ValueError, match="curriculum_step"):
+            env.curriculum_step = bad
+    assert env.curriculum_step == 32_000
+
+
 def test_wrong_action_shape_is_rejected(pump_env):
     with pytest.raises(ValueError, match=r"actions must have shape \(8, 21\)"):
         pump_env.step(torch.zeros(8, 23))
