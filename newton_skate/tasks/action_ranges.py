@@ -6,11 +6,12 @@ or for a gait centred on its reference, the crouch + the mean reference offset, 
 
     scale_j = clip(ceil_to_step(max_t |q_ref,j(t) − c_j|), floor, ceiling)
 
-taken as the larger of each left/right pair (the robot is symmetric; a seeded clip need not be), so one unit of action (the actor's initial noise std) spans what the gait's demonstration uses of that joint.
+taken as the larger of each left/right pair (the robot is symmetric; a seeded clip need not be), so one unit of
+action (the actor's initial noise std) spans what the gait's demonstration uses of that joint.
 ``floor`` keeps balance authority on joints the demonstration hardly moves; ``ceiling`` keeps exploration noise
 from throwing the robot over. The gait configs store the result (tasks/{pump,push}_glide.py) so a policy's
-contract does not change silently with a rebuilt dataset; ``tests/test_task_configs.py`` checks that the stored
-ranges still match the shipped datasets.
+contract does not change silently with a rebuilt dataset; ``tests/tasks/test_task_configs.py`` checks that the
+stored ranges still match the shipped datasets.
 """
 
 from __future__ import annotations
@@ -93,7 +94,8 @@ def write_ranges_into_config(gait: str, ranges: tuple[float, ...], name: str = "
     v = [repr(float(x)) for x in ranges]
     body = (
         "(\n    " + ", ".join(v[:8]) + ",  # arms: shoulder pitch/roll, elbow pitch/yaw, left then right\n    "
-        + v[8] + ",  # waist\n    " + ", ".join(v[9:15]) + ",  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll\n    "
+        + v[8] + ",  # waist\n    "
+        + ", ".join(v[9:15]) + ",  # left leg: hip pitch/roll/yaw, knee, ankle pitch/roll\n    "
         + ", ".join(v[15:21]) + ",  # right leg\n)"
     )
     pattern = re.compile(r"(" + gait.upper() + "_" + name + r": tuple\[float, \.\.\.\] = )\(\n.*?\n\)", re.S)
@@ -109,7 +111,8 @@ def main(argv: list[str] | None = None) -> None:
     from newton_skate import REPO_ROOT
     from newton_skate.tasks import GAITS
 
-    parser = argparse.ArgumentParser(prog="python -m newton_skate.tasks.action_ranges", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m newton_skate.tasks.action_ranges",
+                                     description=__doc__.split("\n")[0])
     parser.add_argument("--gait", choices=sorted(GAITS), required=True)
     parser.add_argument("--write", action="store_true", help="store the ranges in newton_skate/tasks/<gait>_glide.py")
     args = parser.parse_args(argv)

@@ -18,7 +18,7 @@ from newton_skate.eval.evaluation import EvalArgs, run_evaluation
 from newton_skate.relay.__main__ import main as relay_main
 from newton_skate.tasks import GAITS
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SHIPPED = sorted(p for p in (REPO / "policies").iterdir() if p.is_dir()) if (REPO / "policies").is_dir() else []
 IDS = [p.name for p in SHIPPED]
 SMOKE = {"trials": 1, "time_scale": 0.02, "device": "cpu", "progress": False, "record_worlds": 0}

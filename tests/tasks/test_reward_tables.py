@@ -1,6 +1,6 @@
 """The reward tables are the paper's: the copy in docs/rewards.md equals the table parsed from the paper's text.
 
-tests/test_task_configs.py checks that the gait configs equal the docs copy; this file checks the copy against
+tests/tasks/test_task_configs.py checks that the gait configs equal the docs copy; this file checks the copy against
 ``../shared/paper/roller_skating_amp.tex`` (Table ``tab:reward_weights``) when the paper is present.
 """
 
@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_task_configs import _doc_weights
+from tests.tasks.test_task_configs import _doc_weights
 
-PAPER = Path(__file__).resolve().parents[2] / "shared" / "paper" / "roller_skating_amp.tex"
+PAPER = Path(__file__).resolve().parents[3] / "shared" / "paper" / "roller_skating_amp.tex"
 
 
 def _latex_number(cell: str) -> float:

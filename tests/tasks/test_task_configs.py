@@ -16,7 +16,7 @@ from newton_skate.kernels.curriculum import CurriculumSchedule
 from newton_skate.robot import t1
 from newton_skate.tasks import GAITS
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "rewards.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "rewards.md"
 
 
 def _doc_headings() -> list[str]:
