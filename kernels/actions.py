@@ -10,6 +10,7 @@ pose) this step and is flagged in
 from __future__ import annotations
 
 import warp as wp
+
 from newton_skate.kernels.math import NUM_CONTROLLED_JOINTS
 
 NUM_BODY_JOINTS = 23

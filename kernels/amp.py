@@ -36,11 +36,11 @@ from __future__ import annotations
 
 import numpy as np
 import warp as wp
-from newton_skate.kernels.math import NUM_CONTROLLED_JOINTS, NUM_KEY_POINTS, rotate_into_base
 
 from newton_skate.kernels.layout import AMP_FRAME_SIZE as AMP_FRAME_SIZE
 from newton_skate.kernels.layout import AMP_FRAME_TERMS as AMP_FRAME_TERMS
 from newton_skate.kernels.layout import AMP_WINDOW_LENGTH as AMP_WINDOW_LENGTH
+from newton_skate.kernels.math import NUM_CONTROLLED_JOINTS, NUM_KEY_POINTS, rotate_into_base
 
 AmpFrame = wp.types.vector(length=AMP_FRAME_SIZE, dtype=wp.float32)
 """One AMP frame as a Warp vector (60 float32)."""

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
+
 from newton_skate.kernels.layout import CommandMode as CommandMode
 from newton_skate.kernels.math import launch_advance_counter, world_rng
 

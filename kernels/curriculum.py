@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
+
 from newton_skate.kernels.layout import CurriculumEntry as CurriculumEntry
 
 

@@ -22,10 +22,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import warp as wp
-from newton_skate.kernels.frame import RobotFrame
-from newton_skate.kernels.math import rotate_into_yaw_frame
 
+from newton_skate.kernels.frame import RobotFrame
 from newton_skate.kernels.layout import FILTER_ALPHA as FILTER_ALPHA
+from newton_skate.kernels.math import rotate_into_yaw_frame
 
 
 @dataclass

@@ -19,7 +19,7 @@ are never reallocated. ``RobotConstants`` holds the per-joint constants and per-
 | foot_pos_w          | [W, 2] vec3       | foot link origins (0 = left, 1 = right)                           | m      |
 | foot_quat_w         | [W, 2] quat       | foot link orientations                                            | -      |
 | key_points_w        | [W, 4] vec3       | L hand, R hand, L foot, R foot key points (kernels/math.py)      | m       |
-| fall_contact        | [W] float         | fall bodies touching the ground (``TerminationCfg``: trunk, head, upper arms) | - |
+| fall_contact        | [W] float         | fall bodies touching the ground (TerminationCfg)                  | -      |
 | undesired_contact   | [W] float         | other non-wheel bodies touching it (thighs, shins, feet, hands)   | -      |
 | actions             | [W, 21] float     | policy action applied this step                                   | -      |
 | prev_actions        | [W, 21] float     | policy action of the step before                                  | -      |

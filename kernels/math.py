@@ -22,6 +22,7 @@ Conventions (stated once, here):
 from __future__ import annotations
 
 import warp as wp
+
 from newton_skate.kernels.layout import KEY_POINT_LEFT_FOOT as KEY_POINT_LEFT_FOOT
 from newton_skate.kernels.layout import KEY_POINT_RIGHT_FOOT as KEY_POINT_RIGHT_FOOT
 from newton_skate.kernels.layout import NUM_CONTROLLED_JOINTS as NUM_CONTROLLED_JOINTS

@@ -19,6 +19,7 @@ A step without a world in the move phase (or without an ending episode) keeps th
 from __future__ import annotations
 
 import warp as wp
+
 from newton_skate.kernels.math import yaw_from_quat
 
 MOTION_LOG_KEYS = (

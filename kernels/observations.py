@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import numpy as np
 import warp as wp
+
 from newton_skate.kernels.filters import VelocityFilterState
 from newton_skate.kernels.frame import RobotConstants, RobotFrame
 from newton_skate.kernels.layout import CRITIC_OBS_SIZE as CRITIC_OBS_SIZE

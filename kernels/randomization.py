@@ -19,6 +19,7 @@ taken once at start-up (one world's worth, ``[per_world]``).
 from __future__ import annotations
 
 import warp as wp
+
 from newton_skate.kernels.math import world_rng
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 import warp as wp
+
 from newton_skate.kernels.amp import AMP_FRAME_SIZE, AMP_WINDOW_LENGTH
 from newton_skate.kernels.commands import CommandMode, CommandParams
 from newton_skate.kernels.math import NUM_WHEELS, world_rng, yaw_from_quat

@@ -34,9 +34,12 @@ def test_constraints_pin_every_dependency_within_its_range():
 
 
 def test_test_tools_have_an_upper_bound():
-    # pytest 9.2.0 broke a test on a fresh install (nested pytest.approx) because the range was open above.
-    pytest_requirement = next(r for r in _requirements() if r.name == "pytest")
-    assert any(spec.operator in ("<", "<=", "==", "~=") for spec in pytest_requirement.specifier)
+    # pytest 9.2.0 broke a test on a fresh install (nested pytest.approx) because the range was open above; a new
+    # ruff minor release adds rules, a new import-linter major may read the contracts differently.
+    requirements = {r.name: r for r in _requirements()}
+    for tool in ("pytest", "import-linter", "ruff"):
+        assert tool in requirements, f"{tool} is not a dependency (the suite runs it)"
+        assert any(spec.operator in ("<", "<=", "==", "~=") for spec in requirements[tool].specifier), tool
 
 
 def _package_dirs() -> set[str]:

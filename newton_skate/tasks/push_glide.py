@@ -30,8 +30,8 @@ PUSH_ACTION_RANGES: tuple[float, ...] = (
     0.5, 0.45, 0.3, 0.5, 0.45, 0.4,  # right leg
 )
 """Action range per controlled joint (t1.CONTROLLED_JOINTS order) [rad per unit action]: the largest deviation
-of the push reference motion from the action centre (``PUSH_ACTION_OFFSET``) (the larger of each left/right pair), rounded up
-to 0.05, within [0.1, 0.6]
+of the push reference motion from the action centre (``PUSH_ACTION_OFFSET``) (the larger of each left/right pair),
+rounded up to 0.05, within [0.1, 0.6]
 (``python -m newton_skate.tasks.action_ranges --gait push`` recomputes it; tests check it matches the dataset)."""
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+
 from newton_skate.amp.amp_ppo import per_feature
 from newton_skate.amp.discriminator import Discriminator
 from newton_skate.amp.runner_cfg import DiscriminatorTrainingCfg

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+
 from newton_skate.env.skate_env import SkateEnv
 from newton_skate.kernels.motion_log import MOTION_LOG_KEYS
 from newton_skate.tasks import GAITS

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+
 from newton_skate.env.skate_env import SkateEnv
 from newton_skate.motion.dataset import MotionDataset, default_dataset_path
 from newton_skate.tasks import GAITS

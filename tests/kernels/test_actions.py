@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import warp as wp
+
 from newton_skate.kernels import actions
 
 RTOL, ATOL = 1e-6, 1e-6

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import warp as wp
-from newton_skate.kernels import amp
 from scipy.spatial.transform import Rotation
+
+from newton_skate.kernels import amp
 
 from .reference import random_quats, rotate_inv
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import warp as wp
-from newton_skate.kernels import commands as cmd
 
+from newton_skate.kernels import commands as cmd
 from newton_skate.tasks import GAITS
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import warp as wp
+
 from newton_skate.kernels import curriculum, rewards
 from newton_skate.kernels.math import launch_advance_counter
-
 from newton_skate.tasks import GAITS
 
 PUSH_KEYS = rewards.term_keys(rewards.PUSH_GLIDE_TERMS)

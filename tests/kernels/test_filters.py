@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import warp as wp
+
 from newton_skate.kernels import filters
 
 from .reference import frame_from_arrays, random_frame_arrays, rotate_into_yaw

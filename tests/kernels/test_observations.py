@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import warp as wp
+
 from newton_skate.kernels import filters
 from newton_skate.kernels import observations as obs
 

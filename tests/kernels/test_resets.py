@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import warp as wp
-from newton_skate.kernels import resets
 
+from newton_skate.kernels import resets
 from newton_skate.motion.dataset import MotionDataset, default_dataset_path
 
 WORLDS = 256

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 import torch
-from newton_skate.kernels.amp import amp_frames_from_kinematics
 from scipy.spatial.transform import Rotation
 
+from newton_skate.kernels.amp import amp_frames_from_kinematics
 from newton_skate.motion.dataset import MotionDataset, amp_arrays, default_dataset_path
 from newton_skate.motion.kinematics import forward_kinematics
 from newton_skate.motion.process import ProcessedMotion

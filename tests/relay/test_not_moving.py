@@ -6,6 +6,7 @@ import math
 
 import pytest
 import torch
+
 from newton_skate.eval.protocols import is_moving
 from newton_skate.relay.evaluation import evaluation_columns, handover_evaluation
 

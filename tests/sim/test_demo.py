@@ -9,8 +9,8 @@ import pytest
 
 from newton_skate.replay.recorder import read_recording_entities
 from newton_skate.robot.skate import WheelModel
-from newton_skate.sim.demo import measure_contacts, run_glide
 from newton_skate.sim.config import contact_capacity
+from newton_skate.sim.demo import measure_contacts, run_glide
 
 
 def test_demo_recording_reads_back(tmp_path):

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 import torch
+
 from newton_skate.training.train import TrainArgs, build_run
 
 
