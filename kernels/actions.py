@@ -117,3 +117,47 @@ def clear_reset_worlds_kernel(
     if j == 0:  # the episode clock starts where the reset put it (kernels/resets.py: start_time)
         episode_time[world] = start_time[world]
         episode_steps[world] = int(wp.round(start_time[world] / dt))
+
+
+# ------------------------------------------------------------------ launches (the env's step calls these)
+
+
+def launch_apply_actions(raw_actions: wp.array, action_scale: wp.array, action_centre: wp.array,
+                         controlled_index: wp.array, clip: float, *, actions: wp.array, prev_actions: wp.array,
+                         joint_target: wp.array, nonfinite_action: wp.array, device) -> None:
+    """Clip and scale ``raw_actions [W, 21]`` into the PD targets ``joint_target [W, 23]`` (module docstring); keep
+    the applied action in ``actions`` (the previous one in ``prev_actions``) and flag non-finite rows."""
+    wp.launch(apply_actions_kernel, dim=raw_actions.shape[0],
+              inputs=[raw_actions, action_scale, action_centre, controlled_index, float(clip)],
+              outputs=[actions, prev_actions, joint_target, nonfinite_action], device=device)
+
+
+def launch_gather_controlled_joints(joint_pos: wp.array, joint_vel: wp.array, joint_torque: wp.array,
+                                    controlled_index: wp.array, *, controlled_pos: wp.array, controlled_vel: wp.array,
+                                    controlled_torque: wp.array, prev_controlled_vel: wp.array, device) -> None:
+    """Copy the 21 controlled joints out of the simulator's ``[W, 23]`` state (the old velocity into
+    ``prev_controlled_vel``)."""
+    wp.launch(gather_controlled_joints_kernel, dim=(joint_pos.shape[0], controlled_index.shape[0]),
+              inputs=[joint_pos, joint_vel, joint_torque, controlled_index],
+              outputs=[controlled_pos, controlled_vel, controlled_torque, prev_controlled_vel], device=device)
+
+
+def launch_advance_episode_clock(dt: float, *, episode_time: wp.array, episode_steps: wp.array, device) -> None:
+    """Advance every world's episode clock by one control step of ``dt`` seconds."""
+    wp.launch(advance_episode_clock_kernel, dim=episode_time.shape[0], inputs=[float(dt)],
+              outputs=[episode_time, episode_steps], device=device)
+
+
+def launch_flag_nonfinite_actions(nonfinite_action: wp.array, non_finite_reason: int, *, terminated: wp.array,
+                                  done: wp.array, reason: wp.array, device) -> None:
+    """Terminate the worlds whose action was non-finite this step, with reason ``non_finite_reason``."""
+    wp.launch(flag_nonfinite_actions_kernel, dim=nonfinite_action.shape[0],
+              inputs=[nonfinite_action, int(non_finite_reason)], outputs=[terminated, done, reason], device=device)
+
+
+def launch_clear_reset_worlds(done: wp.array, controlled_vel: wp.array, start_time: wp.array, dt: float, *,
+                              actions: wp.array, prev_actions: wp.array, prev_controlled_vel: wp.array,
+                              episode_time: wp.array, episode_steps: wp.array, device) -> None:
+    """Zero the actions of the worlds in ``done`` and start their episode clock at ``start_time``."""
+    wp.launch(clear_reset_worlds_kernel, dim=actions.shape, inputs=[done, controlled_vel, start_time, float(dt)],
+              outputs=[actions, prev_actions, prev_controlled_vel, episode_time, episode_steps], device=device)

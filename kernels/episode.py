@@ -96,6 +96,19 @@ def clear_episode_sums_kernel(
         episode_sums[world, k] = 0.0
 
 
+def launch_finish_rewards(num_terms: int, only_positive: bool, *, terms: wp.array, reward: wp.array,
+                          episode_sums: wp.array, reward_unclipped: wp.array, device) -> None:
+    """Finish the step's reward in place: non-finite worlds score 0, the unclipped sum is kept, the clip at zero
+    applied when ``only_positive``, and the terms added to the episode sums."""
+    wp.launch(finish_rewards_kernel, dim=reward.shape[0], inputs=[int(num_terms), int(only_positive)],
+              outputs=[terms, reward, episode_sums, reward_unclipped], device=device)
+
+
+def launch_clear_episode_sums(done: wp.array, *, episode_sums: wp.array, device) -> None:
+    """Zero the episode sums ``[W, terms]`` of the worlds in ``done``."""
+    wp.launch(clear_episode_sums_kernel, dim=episode_sums.shape, inputs=[done], outputs=[episode_sums], device=device)
+
+
 def launch_episode_log(
     done: wp.array,
     episode_sums: wp.array,

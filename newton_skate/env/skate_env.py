@@ -384,27 +384,15 @@ class SkateEnv(VecEnv):
     def _advance(self) -> None:
         """The device part of ``step``: only Warp launches on fixed arrays, so it can be one CUDA graph."""
         b, dev = self.buf, self.wp_device
-        wp.launch(
-            action_kernels.apply_actions_kernel,
-            dim=self.num_envs,
-            inputs=[
-                b.raw_actions,
-                self._action_scale,
-                self._action_centre23,
-                self._controlled_index,
-                float(self.cfg.actions.clip),
-            ],
-            outputs=[b.actions, b.prev_actions, self.sim.buffers.joint_target, b.nonfinite_action],
-            device=dev,
+        action_kernels.launch_apply_actions(
+            b.raw_actions, self._action_scale, self._action_centre23, self._controlled_index, self.cfg.actions.clip,
+            actions=b.actions, prev_actions=b.prev_actions, joint_target=self.sim.buffers.joint_target,
+            nonfinite_action=b.nonfinite_action, device=dev,
         )
         self.sim.simulate()
         self._gather_controlled()
-        wp.launch(
-            action_kernels.advance_episode_clock_kernel,
-            dim=self.num_envs,
-            inputs=[self.dt],
-            outputs=[b.episode_time, b.episode_steps],
-            device=dev,
+        action_kernels.launch_advance_episode_clock(
+            self.dt, episode_time=b.episode_time, episode_steps=b.episode_steps, device=dev
         )
 
         filters.launch_update_velocity_filters(
@@ -415,12 +403,9 @@ class SkateEnv(VecEnv):
         terminations.launch_check_terminations(
             self.frame, self.termination_params, b.terminated, b.time_out, b.done, b.reason, device=dev
         )
-        wp.launch(
-            action_kernels.flag_nonfinite_actions_kernel,
-            dim=self.num_envs,
-            inputs=[b.nonfinite_action, int(terminations.TerminationReason.NON_FINITE)],
-            outputs=[b.terminated, b.done, b.reason],
-            device=dev,
+        action_kernels.launch_flag_nonfinite_actions(
+            b.nonfinite_action, terminations.TerminationReason.NON_FINITE, terminated=b.terminated, done=b.done,
+            reason=b.reason, device=dev,
         )
         rewards.launch_compute_rewards(
             self.rewards_kernel,
@@ -432,12 +417,9 @@ class SkateEnv(VecEnv):
             device=dev,
         )
         launch_advance_counter(b.step_counter, device=dev)
-        wp.launch(
-            episode.finish_rewards_kernel,
-            dim=self.num_envs,
-            inputs=[len(self.term_keys), int(self.cfg.only_positive_rewards)],
-            outputs=[b.terms_out, b.reward, b.episode_sums, b.reward_unclipped],
-            device=dev,
+        episode.launch_finish_rewards(
+            len(self.term_keys), self.cfg.only_positive_rewards, terms=b.terms_out, reward=b.reward,
+            episode_sums=b.episode_sums, reward_unclipped=b.reward_unclipped, device=dev,
         )
 
         amp.launch_update_amp_window(*self._amp_inputs(), b.no_reset, b.amp_window, device=dev)
@@ -484,11 +466,9 @@ class SkateEnv(VecEnv):
 
     def _gather_controlled(self) -> None:
         b, s = self.buf, self.sim.buffers
-        wp.launch(
-            action_kernels.gather_controlled_joints_kernel,
-            dim=(self.num_envs, self.num_actions),
-            inputs=[s.joint_pos, s.joint_vel, s.joint_torque, self._controlled_index],
-            outputs=[b.joint_pos, b.joint_vel, b.joint_torque, b.prev_joint_vel],
+        action_kernels.launch_gather_controlled_joints(
+            s.joint_pos, s.joint_vel, s.joint_torque, self._controlled_index, controlled_pos=b.joint_pos,
+            controlled_vel=b.joint_vel, controlled_torque=b.joint_torque, prev_controlled_vel=b.prev_joint_vel,
             device=self.wp_device,
         )
 
@@ -549,17 +529,12 @@ class SkateEnv(VecEnv):
         self.sim.solver.reset(self.sim.state_0, world_mask=self._solver_reset_mask, flags=0)
         self.sim.apply_reset()
         self._gather_controlled()
-        wp.launch(
-            action_kernels.clear_reset_worlds_kernel,
-            dim=(self.num_envs, self.num_actions),
-            inputs=[b.done, b.joint_vel, self._start_time, self.dt],
-            outputs=[b.actions, b.prev_actions, b.prev_joint_vel, b.episode_time, b.episode_steps],
+        action_kernels.launch_clear_reset_worlds(
+            b.done, b.joint_vel, self._start_time, self.dt, actions=b.actions, prev_actions=b.prev_actions,
+            prev_controlled_vel=b.prev_joint_vel, episode_time=b.episode_time, episode_steps=b.episode_steps,
             device=dev,
         )
-        wp.launch(
-            episode.clear_episode_sums_kernel, dim=b.episode_sums.shape, inputs=[b.done], outputs=[b.episode_sums],
-            device=dev,
-        )
+        episode.launch_clear_episode_sums(b.done, episode_sums=b.episode_sums, device=dev)
         filters.launch_reset_velocity_filters(self.frame, self.filters, b.done, device=dev)
         reward_state.launch_reset_reward_state(self.frame, self.reward_state, b.done, device=dev)
 
