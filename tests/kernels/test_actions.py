@@ -46,10 +46,10 @@ def test_gather_and_reset_bookkeeping(device, rng):
     out = [wp.zeros((worlds, 21), dtype=float, device=device) for _ in range(3)]
     prev = wp.zeros((worlds, 21), dtype=float, device=device)
     out[1].assign(old_vel)
-    wp.launch(actions.gather_controlled_joints_kernel, dim=(worlds, 21),
-              inputs=[wp.array(pos, device=device), wp.array(vel, device=device), wp.array(tau, device=device),
-                      wp.array(controlled, device=device)],
-              outputs=[*out, prev], device=device)
+    actions.launch_gather_controlled_joints(
+        wp.array(pos, device=device), wp.array(vel, device=device), wp.array(tau, device=device),
+        wp.array(controlled, device=device), controlled_pos=out[0], controlled_vel=out[1], controlled_torque=out[2],
+        prev_controlled_vel=prev, device=device)
     np.testing.assert_array_equal(out[0].numpy(), pos[:, 2:])
     np.testing.assert_array_equal(out[1].numpy(), vel[:, 2:])
     np.testing.assert_array_equal(out[2].numpy(), tau[:, 2:])
@@ -60,13 +60,15 @@ def test_gather_and_reset_bookkeeping(device, rng):
     prev_acts = wp.array(np.ones((worlds, 21), np.float32), device=device)
     time = wp.array(np.full(worlds, 3.0, np.float32), device=device)
     steps = wp.array(np.full(worlds, 150, np.int32), device=device)
-    wp.launch(actions.clear_reset_worlds_kernel, dim=(worlds, 21),
-              inputs=[wp.array(done, device=device), out[1]],
-              outputs=[acts, prev_acts, prev, time, steps], device=device)
+    # a reset world's clock starts where its reset put it (kernels/resets.py: start_time): world 1 at 0.5 s
+    start_time = wp.array(np.array([0.0, 0.5, 0.0, 0.0], np.float32), device=device)
+    actions.launch_clear_reset_worlds(wp.array(done, device=device), out[1], start_time, 0.02, actions=acts,
+                                      prev_actions=prev_acts, prev_controlled_vel=prev, episode_time=time,
+                                      episode_steps=steps, device=device)
     reset = done.astype(bool)
     np.testing.assert_array_equal(acts.numpy()[reset], 0.0)
     np.testing.assert_array_equal(acts.numpy()[~reset], 1.0)
     np.testing.assert_array_equal(prev.numpy()[reset], vel[reset][:, 2:])  # no acceleration spike
     np.testing.assert_array_equal(prev.numpy()[~reset], old_vel[~reset])
-    np.testing.assert_array_equal(time.numpy(), np.where(reset, 0.0, 3.0))
-    np.testing.assert_array_equal(steps.numpy(), np.where(reset, 0, 150))
+    np.testing.assert_array_equal(time.numpy(), [3.0, 0.5, 3.0, 0.0])
+    np.testing.assert_array_equal(steps.numpy(), [150, 25, 150, 0])
