@@ -230,8 +230,8 @@ def sample_reset_states_kernel(
     use_reference = wp.randf(rng) < params.reference_fraction
     if motion.num_windows > 0 and use_reference:
         target = command[world][0]
-        if params.start_in_motion != 0:
-            target = sample[world][0]
+        if params.start_in_motion != 0 and command_params.mode == PUMP_PROFILE_MODE:
+            target = sample[world][0]  # the command at t = 0 is the hold's zero; match the move phase's speed
         window = draw_window_near_speed(motion, target, params.speed_tolerance, rng)
         frame = motion.window_end[window]
         q = motion.root_quat[frame]

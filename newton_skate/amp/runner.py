@@ -72,6 +72,7 @@ class SkateRunner(OnPolicyRunner):
         if steps <= 0 or normalizer is None or not hasattr(normalizer, "count") or int(normalizer.count) > 0:
             return 0
         seen = []
+        curriculum_step = self.sim_step_counter  # the warm-up is not training: the curricula do not advance
         with torch.inference_mode():
             obs = self.env.get_observations().to(self.device)
             for _ in range(steps):
@@ -82,6 +83,7 @@ class SkateRunner(OnPolicyRunner):
         batch = torch.cat([o.clone() for o in seen]) if len(seen) > 1 else seen[0].clone()
         self.alg.actor.update_normalization(batch)
         self.alg.critic.update_normalization(batch)
+        self.sim_step_counter = curriculum_step
         return int(batch.batch_size[0])
 
     # ------------------------------------------------------------------ resumable training state

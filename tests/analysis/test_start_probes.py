@@ -14,6 +14,7 @@ from newton_skate.analysis.start_probes import (
     probe_zero_action,
     trackable_windows,
 )
+from newton_skate.tasks import GAITS
 
 
 @pytest.fixture(autouse=True)
@@ -33,13 +34,20 @@ def test_zero_action_reference_starts_stand_for_two_seconds(gait):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("gait", ["pump", "push"])
-def test_open_loop_tracking_of_the_reference_holds(gait):
-    result = probe_open_loop(gait, num_envs=32, seconds=3.0)
+def test_open_loop_tracking_of_the_trackable_starts_holds(gait):
+    # the windows the dataset marks as trackable (Push; Pump marks none: all of its windows held) hold open loop;
+    # the moving Push frames do not (0.9-1.6 s, docs/decisions.md), which is why training starts need the policy
+    cfg = GAITS[gait]()
+    if gait == "push":
+        cfg.reset.start_windows = "trackable"
+    result = probe_open_loop(gait, num_envs=32, seconds=3.0, cfg=cfg)
     assert result.mean_up_seconds >= 2.5, result
 
 
-def test_reference_starts_only_use_the_datasets_start_windows():
-    env = make_probe_env("push", num_envs=64, seed=3, reference_fraction=1.0)
+def test_trackable_reference_starts_only_use_the_datasets_start_windows():
+    cfg = GAITS["push"]()
+    cfg.reset.start_windows = "trackable"
+    env = make_probe_env("push", num_envs=64, seed=3, reference_fraction=1.0, cfg=cfg)
     starts = set(env.motion.start_windows.tolist())
     drawn = env._reference_window.numpy()
     env.close()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from newton_skate.kernels import resets
+from newton_skate.kernels import commands, resets
 from newton_skate.motion.dataset import MotionDataset, default_dataset_path
 
 WORLDS = 256
@@ -33,6 +33,7 @@ def _outputs(device):
         joint_vel=full((WORLDS, 23)),
         wheel_vel=full((WORLDS, 8)),
         reference_window=wp.zeros(WORLDS, dtype=wp.int32, device=device),
+        start_time=full(WORLDS),
     )
 
 
@@ -46,12 +47,17 @@ def _sample(device, motion_source, *, fraction, done, counter=0, mark=1, command
     command = np.zeros((WORLDS, 3), np.float32)
     command[:, 0] = command_x
     out = _outputs(device)
+    # Push's resampling (no hold): the speed match targets the command; the first sample is the command itself
+    command_params = commands.make_command_params(mode=commands.CommandMode.PUSH_RESAMPLE, period=12.0,
+                                                  start_hold=0.0, stop_hold=0.0, lin_vel_x=(0.0, 2.0),
+                                                  lin_vel_y=(0.0, 0.0), ang_vel_z=(0.0, 0.0))
+    sample = wp.array(command, dtype=wp.vec3, device=device)
     wp.launch(resets.sample_reset_states_kernel, dim=WORLDS,
               inputs=[wp.array(done, dtype=wp.int32, device=device), wp.array(command, dtype=wp.vec3, device=device),
-                      params, motion,
+                      params, command_params, motion,
                       wp.array(default, dtype=float, device=device), 11,
                       wp.array([counter], dtype=wp.int32, device=device), mark],
-              outputs=list(out.values()), device=device)
+              outputs=[*out.values(), sample], device=device)
     return {k: v.numpy() for k, v in out.items()}, default
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 
@@ -12,7 +11,6 @@ import pytest
 import torch
 
 from newton_skate.amp.runner import CheckpointMismatchError
-from newton_skate.tasks.pump_glide import pump_glide_cfg
 from newton_skate.training.train import TrainArgs, build_run, run_train
 
 
@@ -116,17 +114,11 @@ def test_clear_errors_for_bad_input(tmp_path):
 
 
 @pytest.mark.slow
-def test_training_takes_the_amp_constants_from_the_gait_config(tmp_path, monkeypatch):
-    import newton_skate.tasks
-
-    def changed_pump_cfg(**kwargs):
-        cfg = pump_glide_cfg(**kwargs)
-        cfg.amp = dataclasses.replace(cfg.amp, amp_reward_weight=0.3, task_reward_weight=0.7, c_amp=1.5, eta=0.25,
-                                      lambda_gp=3.0)
-        return cfg
-
-    monkeypatch.setitem(newton_skate.tasks.GAITS, "pump", changed_pump_cfg)
-    env, runner, _, log_dir, _ = build_run(tiny_args(tmp_path, "pump", num_envs=2))
+def test_training_takes_the_amp_constants_from_the_gait_config(tmp_path):
+    # changed in the gait config (its amp block, through --set env.amp.*): the learner must follow
+    changed = ("env.amp.amp_reward_weight=0.3", "env.amp.task_reward_weight=0.7", "env.amp.c_amp=1.5",
+               "env.amp.eta=0.25", "env.amp.lambda_gp=3.0")
+    env, runner, _, log_dir, _ = build_run(tiny_args(tmp_path, "pump", num_envs=2, overrides=changed))
     alg = runner.alg
     assert (alg.discriminator.eta, alg.discriminator.lambda_gp, alg.discriminator.c_amp) == (0.25, 3.0, 1.5)
     assert (alg.amp_cfg.amp_reward_weight, alg.amp_cfg.task_reward_weight) == (0.3, 0.7)
