@@ -15,9 +15,8 @@ import csv
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from benchmarks.learning_smoke import SIGNALS, rows_from_iterations, window_means
+from benchmarks.learning_smoke import PANELS, SIGNALS, rows_from_iterations, window_means
+from benchmarks.learning_smoke import write_figure as draw
 
 SETTLE, WINDOW = 15, 10
 
@@ -66,32 +65,12 @@ def markdown(rows: list[dict]) -> str:
 
 
 def write_figure(arms: dict[str, dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    gaits = sorted({arm["gait"] for arm in arms.values()})
-    panels = (("episode_length_s", "episode length [s]"), ("move_forward_speed", "move-phase v_x [m/s]"),
-              ("move_tracking", "move-phase tracking phi"), ("value_loss", "value loss"),
-              ("style_reward_per_step", "r_amp per step"))
-    fig, axes = plt.subplots(len(panels), len(gaits), figsize=(6 * len(gaits), 11), squeeze=False, sharex="col")
-    for col, gait in enumerate(gaits):
-        for name, arm in arms.items():
-            if arm["gait"] != gait:
-                continue
-            rows = arm["rows"]
-            its = np.array([r["iteration"] for r in rows])
-            for i, (key, label) in enumerate(panels):
-                values = np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=float)
-                axes[i, col].plot(its, values, label=name)
-                axes[i, col].set_ylabel(label)
-        axes[0, col].set_title(gait)
-        axes[0, col].legend(fontsize=8)
-        axes[-1, col].set_xlabel("iteration")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    """The learning gate's figure (``learning_smoke.write_figure``) with one line per arm and the value loss."""
+    results: dict[str, dict[str, list[dict]]] = {}
+    for name, arm in arms.items():
+        results.setdefault(arm["gait"], {})[name] = arm["rows"]
+    panels = (*PANELS[:3], ("value_loss", "value loss"), PANELS[3])
+    draw(dict(sorted(results.items())), path, panels=panels)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -159,24 +159,30 @@ def train(gait: str, args: Args, log_root: Path, arm: str) -> subprocess.Popen:
     return subprocess.Popen(cmd, cwd=REPO_ROOT)
 
 
-def write_figure(results: dict[str, dict[str, list[dict]]], path: Path, baselines: dict[str, float]) -> None:
-    """Episode length, move-phase forward speed, task/style reward and KL against iterations, trained beside frozen,
-    one column per gait."""
+PANELS = (("episode_length_s", "mean episode length [s]"), ("move_forward_speed", "move-phase forward speed [m/s]"),
+          ("move_tracking", "move-phase tracking phi"), ("style_reward_per_step", "style r_amp per step"))
+"""(column, axis label) of the figure's rows."""
+ARM_COLOURS = {"trained": "C0", "frozen": "C7"}
+
+
+def write_figure(results: dict[str, dict[str, list[dict]]], path: Path, baselines: dict[str, float] | None = None,
+                 panels: tuple[tuple[str, str], ...] = PANELS) -> None:
+    """Curves against iterations, one column per gait, one line per run (``results[gait][run] = rows``): the
+    trained run beside the frozen one here, the arms of an A/B in ``benchmarks.ab_report``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = (("episode_length_s", "mean episode length [s]"), ("move_forward_speed", "move-phase forward speed [m/s]"),
-              ("move_tracking", "move-phase tracking phi"), ("style_reward_per_step", "style r_amp per step"))
-    fig, axes = plt.subplots(len(panels), len(results), figsize=(5.5 * len(results), 10), squeeze=False,
-                             sharex="col")
+    baselines = baselines or {}
+    fig, axes = plt.subplots(len(panels), len(results), figsize=(5.5 * len(results), 2.6 * len(panels)),
+                             squeeze=False, sharex="col")
     for col, (gait, arms) in enumerate(results.items()):
         for arm, rows in arms.items():
             its = np.array([r["iteration"] for r in rows])
             for row_index, (key, label) in enumerate(panels):
                 values = np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=float)
-                axes[row_index, col].plot(its, values, label=arm, color="C0" if arm == "trained" else "C7")
+                axes[row_index, col].plot(its, values, label=arm, color=ARM_COLOURS.get(arm))
                 axes[row_index, col].set_ylabel(label)
         if gait in baselines:
             axes[0, col].axhline(baselines[gait], color="C3", ls="--", lw=1, label="untrained, first episode")
