@@ -35,7 +35,6 @@ def main(argv: list[str]) -> None:
                            description=f"Train one gait with AMP-PPO. {VERBOSE_HELP}\n\n{TRAIN_EXAMPLES}")
     args = command.to_args()
     training.check_train_args(args)
-    training.discriminator_overrides(args)  # --disc-* flags: one-line errors before anything is built
     device, _, _ = training.resolve_device(args)
     rank0 = int(os.environ.get("RANK", "0")) == 0
     args.run_name = args.run_name or datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")

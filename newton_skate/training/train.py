@@ -28,7 +28,6 @@ import warp as wp
 from newton_skate import REPO_ROOT
 from newton_skate.cli import CliError, MissingInputError, check_positive, first_line, library_output_hidden
 from newton_skate.cli import resolve_device as resolve_device_flag
-from newton_skate.robot.skate import WheelModel
 from newton_skate.training.train_args import CPU_DEFAULT_ENVS, CPU_DEFAULT_ITERATIONS, GPU_DEFAULT_ENVS, TrainArgs
 
 DISCRIMINATOR_FLAGS = {
@@ -85,7 +84,10 @@ def check_train_args(args) -> None:
     checkpoint) in place."""
     from newton_skate.checkpoints.files import resolve_policy_source
     from newton_skate.robot.asset_check import check_wheel_model
+    from newton_skate.tasks import GAITS
 
+    if args.gait not in GAITS:
+        raise CliError(f"--gait {args.gait!r}: choose one of {', '.join(GAITS)}")
     for flag, value in (("--num-envs", args.num_envs), ("--max-iterations", args.max_iterations),
                         ("--num-steps-per-env", args.num_steps_per_env), ("--save-interval", args.save_interval),
                         ("--handover-trials", getattr(args, "handover_trials", None))):
@@ -104,6 +106,12 @@ def check_train_args(args) -> None:
     if args.log_root.exists() and not args.log_root.is_dir():
         raise CliError(f"--log-root {args.log_root} is a file, not a folder")
     args.overrides = tuple(resolve_overrides(args))
+    # checked once: build_run reads what was resolved here instead of checking again
+    object.__setattr__(args, CHECKED, {"discriminator": discriminator_overrides(args)})
+
+
+CHECKED = "_checked_by_check_train_args"
+"""Attribute ``check_train_args`` leaves on the args it checked (with the resolved ``--disc-*`` overrides)."""
 
 
 def resolve_overrides(args) -> list[str]:
@@ -153,12 +161,9 @@ def build_run(args: TrainArgs):
     from newton_skate.tasks import GAITS
     from newton_skate.training.overrides import apply_overrides, parse_override
 
-    if args.gait not in GAITS:
-        raise ValueError(f"unknown gait {args.gait!r}; choose one of {sorted(GAITS)}")
-    WheelModel.parse(args.wheel_model)  # raises naming the model
-    if args.max_minutes is not None and not args.max_minutes > 0:
-        raise ValueError(f"max_minutes must be > 0, got {args.max_minutes}")
-    disc_overrides = discriminator_overrides(args)
+    if getattr(args, CHECKED, None) is None:  # built from code (tests, benchmarks), not through train.py's main
+        check_train_args(args)
+    disc_overrides = getattr(args, CHECKED)["discriminator"]
     device, rank, world_size = resolve_device(args)
     on_gpu = device.startswith("cuda")
     if not on_gpu and "OMP_NUM_THREADS" not in os.environ:
@@ -166,8 +171,6 @@ def build_run(args: TrainArgs):
         # a 64-world PPO update took ~13 s with torch's default threads, 0.4-0.5 s with one (2-core machine)
         torch.set_num_threads(1)
     num_envs = args.num_envs if args.num_envs is not None else GPU_DEFAULT_ENVS if on_gpu else CPU_DEFAULT_ENVS
-    if num_envs < 1:
-        raise ValueError(f"num_envs must be >= 1, got {num_envs}")
     overrides = [parse_override(text) for text in args.overrides]
     env_cfg = apply_overrides(GAITS[args.gait](), overrides, tree="env")
     motion_path = args.motion_file or (REPO_ROOT / env_cfg.amp.motion_file)

@@ -107,9 +107,9 @@ def test_clear_errors_for_bad_input(tmp_path):
         build_run(tiny_args(tmp_path, "pump", wheel_model="donut"))
     with pytest.raises(FileNotFoundError, match="missing.npz"):
         build_run(tiny_args(tmp_path, "pump", motion_file=tmp_path / "missing.npz"))
-    with pytest.raises(ValueError, match="max_minutes must be > 0"):
+    with pytest.raises(ValueError, match="--max-minutes must be > 0"):
         build_run(tiny_args(tmp_path, "pump", max_minutes=0.0))
-    with pytest.raises(ValueError, match="unknown gait 'walk'"):
+    with pytest.raises(ValueError, match="--gait .walk.: choose one of pump, push"):
         build_run(tiny_args(tmp_path, "walk"))
 
 
@@ -157,3 +157,19 @@ def test_disc_flags_reach_the_discriminator_and_its_optimizer(tmp_path):
     assert [(g["lr"], g["weight_decay"]) for g in groups] == [(5e-5, 1e-3), (5e-5, 1e-1)]
     saved = json.loads((log_dir / "config.json").read_text())["learner"]["algorithm"]["amp_cfg"]
     assert (saved["num_updates_per_iteration"], saved["logit_reg_weight"]) == (3, 0.05)
+
+
+def test_build_run_does_not_check_again_what_check_train_args_checked(tmp_path, monkeypatch):
+    from newton_skate.training import train
+
+    args = tiny_args(tmp_path, "pump", num_envs=1, disc_lr=3e-5)
+    train.check_train_args(args)
+
+    def checked_twice(_):
+        raise AssertionError("build_run checked the arguments again")
+
+    monkeypatch.setattr(train, "check_train_args", checked_twice)
+    monkeypatch.setattr(train, "discriminator_overrides", checked_twice)
+    env, runner, _, _, _ = train.build_run(args)
+    assert runner.alg.amp_cfg.learning_rate == 3e-5  # the --disc-* values resolved by the one check
+    env.close()
