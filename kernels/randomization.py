@@ -153,3 +153,88 @@ def make_randomization_ranges(
             raise ValueError(f"domain randomization range {name}={value}: lower bound above upper bound")
         setattr(ranges, name, wp.vec2(low, high))
     return ranges
+
+
+# ------------------------------------------------------------------ launches (the env's randomization calls these)
+
+
+def launch_randomize_bodies(
+    mask: wp.array,
+    ranges: RandomizationRanges,
+    seed: int,
+    counter: wp.array,
+    nominal_mass: wp.array,
+    nominal_inertia: wp.array,
+    nominal_com: wp.array,
+    trunk_body: int,
+    bodies_per_world: int,
+    *,
+    body_mass: wp.array,
+    body_inv_mass: wp.array,
+    body_inertia: wp.array,
+    body_inv_inertia: wp.array,
+    body_com: wp.array,
+    device=None,
+) -> None:
+    """Scale the link masses/inertias and offset the trunk COM of the worlds in ``mask [W]`` (nominal values:
+    one world's worth, ``[bodies_per_world]``)."""
+    wp.launch(
+        randomize_bodies_kernel,
+        dim=(mask.shape[0], int(bodies_per_world)),
+        inputs=[mask, ranges, int(seed), counter, nominal_mass, nominal_inertia, nominal_com, int(trunk_body),
+                int(bodies_per_world)],
+        outputs=[body_mass, body_inv_mass, body_inertia, body_inv_inertia, body_com],
+        device=device,
+    )
+
+
+def launch_randomize_joints(
+    mask: wp.array,
+    ranges: RandomizationRanges,
+    seed: int,
+    counter: wp.array,
+    nominal_ke: wp.array,
+    nominal_kd: wp.array,
+    nominal_damping: wp.array,
+    body_joint_dof: wp.array,
+    wheel_dof: wp.array,
+    dofs_per_world: int,
+    *,
+    joint_target_ke: wp.array,
+    joint_target_kd: wp.array,
+    joint_damping: wp.array,
+    world_wheel_damping: wp.array,
+    device=None,
+) -> None:
+    """Scale the PD gains of the body joints (``body_joint_dof``) and, once per world, the wheel bearing damping
+    (``wheel_dof``) of the worlds in ``mask [W]``."""
+    wp.launch(
+        randomize_joints_kernel,
+        dim=(mask.shape[0], body_joint_dof.shape[0] + 1),
+        inputs=[mask, ranges, int(seed), counter, nominal_ke, nominal_kd, nominal_damping, body_joint_dof, wheel_dof,
+                int(dofs_per_world)],
+        outputs=[joint_target_ke, joint_target_kd, joint_damping, world_wheel_damping],
+        device=device,
+    )
+
+
+def launch_randomize_friction(
+    mask: wp.array,
+    ranges: RandomizationRanges,
+    seed: int,
+    counter: wp.array,
+    wheel_shapes: wp.array,
+    shapes_per_world: int,
+    *,
+    shape_material_mu: wp.array,
+    world_friction: wp.array,
+    device=None,
+) -> None:
+    """Draw one wheel–ground friction per world in ``mask [W]`` into its wheel shapes (``wheel_shapes``)."""
+    wp.launch(
+        randomize_friction_kernel,
+        dim=mask.shape[0],
+        inputs=[mask, ranges, int(seed), counter, wheel_shapes, int(shapes_per_world)],
+        outputs=[shape_material_mu, world_friction],
+        device=device,
+    )

@@ -279,3 +279,54 @@ def copy_reference_windows_kernel(
     if window < 0:
         return
     amp_window[world, step, i] = motion.amp_windows[window, step, i]
+
+
+# ------------------------------------------------------------------ launches (the env's reset calls these)
+
+
+def launch_sample_reset_states(
+    done: wp.array,
+    command: wp.array,
+    params: ResetParams,
+    command_params: CommandParams,
+    motion: ReferenceMotion,
+    default_joint_pos: wp.array,
+    seed: int,
+    counter: wp.array,
+    mark_randomization: bool,
+    *,
+    reset_mask: wp.array,
+    solver_reset_mask: wp.array,
+    randomization_pending: wp.array,
+    root_pos: wp.array,
+    root_quat: wp.array,
+    root_lin_vel: wp.array,
+    root_ang_vel: wp.array,
+    joint_pos: wp.array,
+    joint_vel: wp.array,
+    wheel_vel: wp.array,
+    reference_window: wp.array,
+    start_time: wp.array,
+    sample: wp.array,
+    device=None,
+) -> None:
+    """Draw the initial state of every world in ``done [W]`` (module docstring) into the reset buffers, write the
+    reset masks and ``reference_window``/``start_time``, mark the worlds for randomization when
+    ``mark_randomization``; ``sample`` (the first period's command sample) is read and may be rewritten."""
+    wp.launch(
+        sample_reset_states_kernel,
+        dim=done.shape[0],
+        inputs=[done, command, params, command_params, motion, default_joint_pos, int(seed), counter,
+                int(bool(mark_randomization))],
+        outputs=[reset_mask, solver_reset_mask, randomization_pending, root_pos, root_quat, root_lin_vel, root_ang_vel,
+                 joint_pos, joint_vel, wheel_vel, reference_window, start_time, sample],
+        device=device,
+    )
+
+
+def launch_copy_reference_windows(reference_window: wp.array, motion: ReferenceMotion, *, amp_window: wp.array,
+                                  device=None) -> None:
+    """Overwrite ``amp_window [W, length, frame]`` of the worlds with ``reference_window >= 0`` by that motion
+    window (the AMP history that led to their reference start)."""
+    wp.launch(copy_reference_windows_kernel, dim=amp_window.shape, inputs=[reference_window, motion],
+              outputs=[amp_window], device=device)

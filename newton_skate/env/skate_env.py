@@ -497,12 +497,8 @@ class SkateEnv(VecEnv):
         )
         amp.launch_update_amp_window(*self._amp_inputs(), reset_mask, b.amp_window, device=dev, append=False)
         # worlds started from the motion data begin with the reference window that led to their state
-        wp.launch(
-            resets.copy_reference_windows_kernel,
-            dim=b.amp_window.shape,
-            inputs=[self._reference_window, self.reference_motion],
-            outputs=[b.amp_window],
-            device=dev,
+        resets.launch_copy_reference_windows(
+            self._reference_window, self.reference_motion, amp_window=b.amp_window, device=dev
         )
 
     def _reset_done_worlds(self) -> None:
@@ -513,15 +509,29 @@ class SkateEnv(VecEnv):
         commands.launch_draw_reset_commands(
             self.command_params, self.command_state, b.done, self.seed + 1, b.command_counter, b.command, device=dev
         )
-        wp.launch(
-            resets.sample_reset_states_kernel,
-            dim=self.num_envs,
-            inputs=[b.done, b.command, self.reset_params, self.command_params, self.reference_motion,
-                    self._default_pos23, self.seed + 4, b.reset_counter, int(self.randomize)],
-            outputs=[s.reset_mask, self._solver_reset_mask, self._randomization_pending, s.reset_root_pos,
-                     s.reset_root_quat, s.reset_root_lin_vel, s.reset_root_ang_vel, s.reset_joint_pos,
-                     s.reset_joint_vel, s.reset_wheel_vel, self._reference_window, self._start_time,
-                     self.command_state.sample],
+        resets.launch_sample_reset_states(
+            b.done,
+            b.command,
+            self.reset_params,
+            self.command_params,
+            self.reference_motion,
+            default_joint_pos=self._default_pos23,
+            seed=self.seed + 4,
+            counter=b.reset_counter,
+            mark_randomization=self.randomize,
+            reset_mask=s.reset_mask,
+            solver_reset_mask=self._solver_reset_mask,
+            randomization_pending=self._randomization_pending,
+            root_pos=s.reset_root_pos,
+            root_quat=s.reset_root_quat,
+            root_lin_vel=s.reset_root_lin_vel,
+            root_ang_vel=s.reset_root_ang_vel,
+            joint_pos=s.reset_joint_pos,
+            joint_vel=s.reset_joint_vel,
+            wheel_vel=s.reset_wheel_vel,
+            reference_window=self._reference_window,
+            start_time=self._start_time,
+            sample=self.command_state.sample,
             device=dev,
         )
         launch_advance_counter(b.reset_counter, device=dev)
@@ -548,46 +558,49 @@ class SkateEnv(VecEnv):
     def _randomize(self, mask: wp.array) -> None:
         model, lay, b, dev = self.sim.model, self.sim.layout, self.buf, self.wp_device
         r, seed, counter = self.randomization_ranges, self.seed + 3, b.randomization_counter
-        wp.launch(
-            randomization.randomize_bodies_kernel,
-            dim=(self.num_envs, lay.bodies_per_world),
-            inputs=[
-                mask,
-                r,
-                seed,
-                counter,
-                self._nominal_mass,
-                self._nominal_inertia,
-                self._nominal_com,
-                lay.trunk_body,
-                lay.bodies_per_world,
-            ],
-            outputs=[model.body_mass, model.body_inv_mass, model.body_inertia, model.body_inv_inertia, model.body_com],
+        randomization.launch_randomize_bodies(
+            mask,
+            r,
+            seed,
+            counter,
+            nominal_mass=self._nominal_mass,
+            nominal_inertia=self._nominal_inertia,
+            nominal_com=self._nominal_com,
+            trunk_body=lay.trunk_body,
+            bodies_per_world=lay.bodies_per_world,
+            body_mass=model.body_mass,
+            body_inv_mass=model.body_inv_mass,
+            body_inertia=model.body_inertia,
+            body_inv_inertia=model.body_inv_inertia,
+            body_com=model.body_com,
             device=dev,
         )
-        wp.launch(
-            randomization.randomize_joints_kernel,
-            dim=(self.num_envs, len(lay.body_joint_dof) + 1),
-            inputs=[
-                mask,
-                r,
-                seed,
-                counter,
-                self._nominal_ke,
-                self._nominal_kd,
-                self._nominal_damping,
-                self._body_joint_dof,
-                self._wheel_dof,
-                lay.dofs_per_world,
-            ],
-            outputs=[model.joint_target_ke, model.joint_target_kd, model.joint_damping, b.wheel_damping],
+        randomization.launch_randomize_joints(
+            mask,
+            r,
+            seed,
+            counter,
+            nominal_ke=self._nominal_ke,
+            nominal_kd=self._nominal_kd,
+            nominal_damping=self._nominal_damping,
+            body_joint_dof=self._body_joint_dof,
+            wheel_dof=self._wheel_dof,
+            dofs_per_world=lay.dofs_per_world,
+            joint_target_ke=model.joint_target_ke,
+            joint_target_kd=model.joint_target_kd,
+            joint_damping=model.joint_damping,
+            world_wheel_damping=b.wheel_damping,
             device=dev,
         )
-        wp.launch(
-            randomization.randomize_friction_kernel,
-            dim=self.num_envs,
-            inputs=[mask, r, seed, counter, self._wheel_shapes, lay.shapes_per_world],
-            outputs=[model.shape_material_mu, b.friction],
+        randomization.launch_randomize_friction(
+            mask,
+            r,
+            seed,
+            counter,
+            wheel_shapes=self._wheel_shapes,
+            shapes_per_world=lay.shapes_per_world,
+            shape_material_mu=model.shape_material_mu,
+            world_friction=b.friction,
             device=dev,
         )
         launch_advance_counter(counter, device=dev)

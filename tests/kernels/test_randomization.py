@@ -28,11 +28,13 @@ def test_bodies_and_friction(device, rng):
     inv_inertia = wp.zeros(worlds * bodies, dtype=wp.mat33, device=device)
     com = wp.zeros(worlds * bodies, dtype=wp.vec3, device=device)
     counter = wp.zeros(1, dtype=wp.int32, device=device)
-    wp.launch(randomization.randomize_bodies_kernel, dim=(worlds, bodies),
-              inputs=[wp.array(mask, device=device), _ranges(), 7, counter, wp.array(nominal_mass, device=device),
-                      wp.array(nominal_inertia, dtype=wp.mat33, device=device),
-                      wp.array(nominal_com, dtype=wp.vec3, device=device), 0, bodies],
-              outputs=[mass, inv_mass, inertia, inv_inertia, com], device=device)
+    randomization.launch_randomize_bodies(
+        wp.array(mask, device=device), _ranges(), 7, counter, nominal_mass=wp.array(nominal_mass, device=device),
+        nominal_inertia=wp.array(nominal_inertia, dtype=wp.mat33, device=device),
+        nominal_com=wp.array(nominal_com, dtype=wp.vec3, device=device), trunk_body=0, bodies_per_world=bodies,
+        body_mass=mass, body_inv_mass=inv_mass, body_inertia=inertia, body_inv_inertia=inv_inertia, body_com=com,
+        device=device,
+    )
     m = mass.numpy().reshape(worlds, bodies)
     on = mask.astype(bool)
     np.testing.assert_array_equal(m[~on], -1.0)  # untouched
@@ -50,15 +52,51 @@ def test_bodies_and_friction(device, rng):
     shapes_per_world, wheel_shapes = 4, np.array([1, 3], dtype=np.int32)
     mu = wp.array(np.full(worlds * shapes_per_world, 9.0, np.float32), device=device)
     world_mu = wp.zeros(worlds, dtype=float, device=device)
-    wp.launch(randomization.randomize_friction_kernel, dim=worlds,
-              inputs=[wp.array(mask, device=device), _ranges(), 7, counter, wp.array(wheel_shapes, device=device),
-                      shapes_per_world], outputs=[mu, world_mu], device=device)
+    randomization.launch_randomize_friction(
+        wp.array(mask, device=device), _ranges(), 7, counter, wheel_shapes=wp.array(wheel_shapes, device=device),
+        shapes_per_world=shapes_per_world, shape_material_mu=mu, world_friction=world_mu, device=device,
+    )
     mu_np = mu.numpy().reshape(worlds, shapes_per_world)
     np.testing.assert_array_equal(mu_np[:, [0, 2]], 9.0)  # non-wheel shapes untouched
     np.testing.assert_array_equal(mu_np[~on][:, [1, 3]], 9.0)
     assert np.all((mu_np[on][:, 1] >= 0.3) & (mu_np[on][:, 1] <= 1.2))
     np.testing.assert_array_equal(mu_np[on][:, 1], mu_np[on][:, 3])  # one value per world
     np.testing.assert_array_equal(world_mu.numpy()[on], mu_np[on][:, 1])
+
+
+def test_joints(device, rng):
+    worlds, dofs_per_world = 4, 6
+    body_joint_dof, wheel_dof = np.array([0, 2, 3], np.int32), np.array([4, 5], np.int32)
+    mask = np.array([1, 0, 1, 1], dtype=np.int32)
+    nominal_ke = rng.uniform(10.0, 100.0, dofs_per_world).astype(np.float32)
+    nominal_kd = rng.uniform(1.0, 10.0, dofs_per_world).astype(np.float32)
+    nominal_damping = rng.uniform(0.01, 0.1, dofs_per_world).astype(np.float32)
+    full = lambda n: wp.array(np.full(n, -1.0, np.float32), device=device)  # noqa: E731
+    ke, kd, damping, wheel_damping = full(worlds * dofs_per_world), full(worlds * dofs_per_world), full(
+        worlds * dofs_per_world), full(worlds)
+    randomization.launch_randomize_joints(
+        wp.array(mask, device=device), _ranges(), 7, wp.zeros(1, dtype=wp.int32, device=device),
+        nominal_ke=wp.array(nominal_ke, device=device), nominal_kd=wp.array(nominal_kd, device=device),
+        nominal_damping=wp.array(nominal_damping, device=device),
+        body_joint_dof=wp.array(body_joint_dof, device=device), wheel_dof=wp.array(wheel_dof, device=device),
+        dofs_per_world=dofs_per_world, joint_target_ke=ke,
+        joint_target_kd=kd, joint_damping=damping, world_wheel_damping=wheel_damping, device=device,
+    )
+    on = mask.astype(bool)
+    ke_np, kd_np = ke.numpy().reshape(worlds, dofs_per_world), kd.numpy().reshape(worlds, dofs_per_world)
+    damping_np = damping.numpy().reshape(worlds, dofs_per_world)
+    for values, nominal in ((ke_np, nominal_ke), (kd_np, nominal_kd)):
+        np.testing.assert_array_equal(values[~on], -1.0)  # untouched
+        np.testing.assert_array_equal(values[:, [1, 4, 5]], -1.0)  # not a body joint
+        scale = values[on][:, body_joint_dof] / nominal[body_joint_dof]
+        assert np.all((scale >= 0.5 - 1e-6) & (scale <= 1.5 + 1e-6)) and len(np.unique(np.round(scale, 6))) > 1
+    np.testing.assert_array_equal(damping_np[~on], -1.0)
+    np.testing.assert_array_equal(damping_np[:, :4], -1.0)  # only the wheel joints
+    wheel_scale = damping_np[on][:, wheel_dof] / nominal_damping[wheel_dof]
+    np.testing.assert_allclose(wheel_scale[:, 0], wheel_scale[:, 1], rtol=1e-6)  # one bearing condition per world
+    assert np.all((wheel_scale >= 0.5 - 1e-6) & (wheel_scale <= 2.0 + 1e-6))
+    np.testing.assert_array_equal(wheel_damping.numpy()[~on], -1.0)
+    np.testing.assert_allclose(wheel_damping.numpy()[on], damping_np[on][:, wheel_dof[0]], rtol=1e-6)
 
 
 def test_inverted_range_is_rejected():

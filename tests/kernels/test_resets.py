@@ -52,12 +52,15 @@ def _sample(device, motion_source, *, fraction, done, counter=0, mark=1, command
                                                   start_hold=0.0, stop_hold=0.0, lin_vel_x=(0.0, 2.0),
                                                   lin_vel_y=(0.0, 0.0), ang_vel_z=(0.0, 0.0))
     sample = wp.array(command, dtype=wp.vec3, device=device)
-    wp.launch(resets.sample_reset_states_kernel, dim=WORLDS,
-              inputs=[wp.array(done, dtype=wp.int32, device=device), wp.array(command, dtype=wp.vec3, device=device),
-                      params, command_params, motion,
-                      wp.array(default, dtype=float, device=device), 11,
-                      wp.array([counter], dtype=wp.int32, device=device), mark],
-              outputs=[*out.values(), sample], device=device)
+    resets.launch_sample_reset_states(
+        wp.array(done, dtype=wp.int32, device=device), wp.array(command, dtype=wp.vec3, device=device), params,
+        command_params, motion, default_joint_pos=wp.array(default, dtype=float, device=device), seed=11,
+        counter=wp.array([counter], dtype=wp.int32, device=device), mark_randomization=bool(mark),
+        reset_mask=out["reset_mask"], solver_reset_mask=out["solver_reset_mask"], randomization_pending=out["pending"],
+        root_pos=out["root_pos"], root_quat=out["root_quat"], root_lin_vel=out["lin_vel"], root_ang_vel=out["ang_vel"],
+        joint_pos=out["joint_pos"], joint_vel=out["joint_vel"], wheel_vel=out["wheel_vel"],
+        reference_window=out["reference_window"], start_time=out["start_time"], sample=sample, device=device,
+    )
     return {k: v.numpy() for k, v in out.items()}, default
 
 
@@ -132,8 +135,8 @@ def test_copy_reference_windows(device, dataset):
     motion = resets.make_reference_motion(ds, device)
     chosen = np.array([-1, 3, -1, 100, 0], np.int32)
     window = wp.array(np.full((5, 5, 60), SENTINEL, np.float32), dtype=float, device=device)
-    wp.launch(resets.copy_reference_windows_kernel, dim=window.shape,
-              inputs=[wp.array(chosen, dtype=wp.int32, device=device), motion], outputs=[window], device=device)
+    resets.launch_copy_reference_windows(wp.array(chosen, dtype=wp.int32, device=device), motion, amp_window=window,
+                                         device=device)
     got = window.numpy().reshape(5, 300)
     expected = dataset.amp_windows.numpy()
     for world, index in enumerate(chosen):
