@@ -23,8 +23,9 @@ Random numbers: ``world_rng(seed, counter[0], world)``; the wrappers advance ``c
 
 Public API: ``CommandMode``, ``CommandOverride``, ``CommandParams``/``make_command_params(...)``,
 ``CommandState.allocate(num_worlds, device)`` with ``set_fixed_override``, ``set_profile_override``,
-``clear_override``; ``launch_reset_commands(state, reset_mask, device)``; ``launch_draw_reset_commands(params,
-state, reset_mask, seed, counter, command, device)``; ``launch_update_commands(params, state, episode_time, seed,
+``clear_override`` (its ``arrays``: the same arrays as one ``CommandArrays`` struct, the kernels' argument);
+``launch_reset_commands(state, reset_mask, device)``; ``launch_draw_reset_commands(params, state, reset_mask, seed,
+counter, command, device)``; ``launch_update_commands(params, state, episode_time, seed,
 counter, command, device)``; ``command_profile_value(times, values, t)``
 (NumPy reference of the profile override).
 """
@@ -32,7 +33,7 @@ counter, command, device)``; ``command_profile_value(times, values, t)``
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import warp as wp
@@ -83,9 +84,23 @@ def make_command_params(*, mode: CommandMode, period: float, start_hold: float, 
     return p
 
 
+@wp.struct
+class CommandArrays:
+    """``CommandState``'s arrays as one kernel argument (the same arrays; fields documented there)."""
+
+    sample: wp.array[wp.vec3]
+    period_index: wp.array[wp.int32]
+    override_mode: wp.array[wp.int32]
+    override_fixed: wp.array[wp.vec3]
+    profile_times: wp.array[float]
+    profile_values: wp.array[wp.vec3]
+    profile_count: wp.array[wp.int32]
+
+
 @dataclass
 class CommandState:
-    """Per-world samples and period indices, plus the override arrays (fixed commands are per world)."""
+    """Per-world samples and period indices, plus the override arrays (fixed commands are per world); ``arrays``
+    bundles them for the kernels (built once: the arrays are written in place, never replaced)."""
 
     sample: wp.array
     """Command drawn for the current period, ``[W]`` vec3."""
@@ -101,6 +116,13 @@ class CommandState:
     """``[MAX_PROFILE_KNOTS]`` vec3."""
     profile_count: wp.array
     """``[1]`` int32, knots in use."""
+    arrays: CommandArrays = field(init=False, repr=False)
+    """The fields above as one ``wp.struct`` (kernel argument)."""
+
+    def __post_init__(self) -> None:
+        self.arrays = CommandArrays()
+        for name in CommandArrays.vars:
+            setattr(self.arrays, name, getattr(self, name))
 
     @staticmethod
     def allocate(num_worlds: int, device: wp.context.Devicelike = None) -> CommandState:
@@ -208,25 +230,21 @@ def update_commands_kernel(
     episode_time: wp.array[float],
     seed: int,
     counter: wp.array[wp.int32],
-    override_mode: wp.array[wp.int32],
-    override_fixed: wp.array[wp.vec3],
-    profile_times: wp.array[float],
-    profile_values: wp.array[wp.vec3],
-    profile_count: wp.array[wp.int32],
-    # outputs
-    sample: wp.array[wp.vec3],
-    period_index: wp.array[wp.int32],
+    # in/out: sample and period_index are written, the override read
+    state: CommandArrays,
+    # output
     command: wp.array[wp.vec3],
 ):
     """Draw a new sample when the period changes, then write the gait's (or the override's) command."""
     world = wp.tid()
     t = episode_time[world]
     index = wp.max(int(wp.floor(t / params.period)), 0)  # -1 is the reset marker
-    if index != period_index[world]:
-        sample[world] = sample_command(params, world_rng(seed, counter[0], world))
-        period_index[world] = index
-    command[world] = command_value(params, sample[world], t, index, override_mode[0], override_fixed[world],
-                                   profile_times, profile_values, profile_count[0])
+    if index != state.period_index[world]:
+        state.sample[world] = sample_command(params, world_rng(seed, counter[0], world))
+        state.period_index[world] = index
+    command[world] = command_value(params, state.sample[world], t, index, state.override_mode[0],
+                                   state.override_fixed[world], state.profile_times, state.profile_values,
+                                   state.profile_count[0])
 
 
 @wp.kernel
@@ -235,14 +253,9 @@ def draw_reset_commands_kernel(
     reset_mask: wp.array[wp.int32],
     seed: int,
     counter: wp.array[wp.int32],
-    override_mode: wp.array[wp.int32],
-    override_fixed: wp.array[wp.vec3],
-    profile_times: wp.array[float],
-    profile_values: wp.array[wp.vec3],
-    profile_count: wp.array[wp.int32],
-    # outputs
-    sample: wp.array[wp.vec3],
-    period_index: wp.array[wp.int32],
+    # in/out: sample and period_index are written, the override read
+    state: CommandArrays,
+    # output
     command: wp.array[wp.vec3],
 ):
     """Draw the masked worlds' first sample (period 0) and write their command at episode time 0."""
@@ -250,10 +263,10 @@ def draw_reset_commands_kernel(
     if reset_mask[world] == 0:
         return
     first = sample_command(params, world_rng(seed, counter[0], world))
-    sample[world] = first
-    period_index[world] = 0
-    command[world] = command_value(params, first, 0.0, 0, override_mode[0], override_fixed[world], profile_times,
-                                   profile_values, profile_count[0])
+    state.sample[world] = first
+    state.period_index[world] = 0
+    command[world] = command_value(params, first, 0.0, 0, state.override_mode[0], state.override_fixed[world],
+                                   state.profile_times, state.profile_values, state.profile_count[0])
 
 
 @wp.kernel
@@ -288,9 +301,8 @@ def launch_draw_reset_commands(
     wp.launch(
         draw_reset_commands_kernel,
         dim=command.shape[0],
-        inputs=[params, reset_mask, int(seed), counter, state.override_mode, state.override_fixed,
-                state.profile_times, state.profile_values, state.profile_count],
-        outputs=[state.sample, state.period_index, command],
+        inputs=[params, reset_mask, int(seed), counter, state.arrays],
+        outputs=[command],
         device=device,
     )
     launch_advance_counter(counter, device=device)
@@ -309,9 +321,8 @@ def launch_update_commands(
     wp.launch(
         update_commands_kernel,
         dim=command.shape[0],
-        inputs=[params, episode_time, int(seed), counter, state.override_mode, state.override_fixed,
-                state.profile_times, state.profile_values, state.profile_count],
-        outputs=[state.sample, state.period_index, command],
+        inputs=[params, episode_time, int(seed), counter, state.arrays],
+        outputs=[command],
         device=device,
     )
     launch_advance_counter(counter, device=device)
