@@ -32,6 +32,20 @@ from newton_skate.kernels.frame import RobotConstants, RobotFrame
 from newton_skate.kernels.math import NUM_FEET, NUM_WHEELS, WHEELS_PER_FOOT
 
 
+@wp.struct
+class RewardStateArrays:
+    """The reward state's arrays as one kernel argument (``RewardState.bundle``)."""
+
+    air_time: wp.array2d[float]
+    touchdown_air_time: wp.array2d[float]
+    support_leg: wp.array[wp.int32]
+    last_support_leg: wp.array[wp.int32]
+    support_switched: wp.array[float]
+    single_stance_time: wp.array[float]
+    prev_wheel_vel: wp.array2d[float]
+    wheel_torque: wp.array2d[float]
+
+
 @dataclass
 class RewardState:
     """Per-world reward state arrays (module docstring)."""
@@ -60,9 +74,23 @@ class RewardState:
         )
 
     def arrays(self) -> list[wp.array]:
-        """Return the arrays in kernel-argument order."""
+        """Return the arrays in ``RewardStateArrays`` field order."""
         return [self.air_time, self.touchdown_air_time, self.support_leg, self.last_support_leg,
                 self.support_switched, self.single_stance_time, self.prev_wheel_vel, self.wheel_torque]
+
+    def bundle(self) -> RewardStateArrays:
+        """The arrays as one ``wp.struct``, built once (it references them: the arrays are only written in place)."""
+        bundle = self.__dict__.get("_bundle")
+        if bundle is None:
+            bundle = RewardStateArrays()
+            for name in _STATE_FIELDS:
+                setattr(bundle, name, getattr(self, name))
+            self.__dict__["_bundle"] = bundle
+        return bundle
+
+
+_STATE_FIELDS = ("air_time", "touchdown_air_time", "support_leg", "last_support_leg", "support_switched",
+                 "single_stance_time", "prev_wheel_vel", "wheel_torque")
 
 
 @wp.func
@@ -79,15 +107,8 @@ def foot_in_contact(frame: RobotFrame, world: int, foot: int) -> bool:
 def update_reward_state_kernel(
     frame: RobotFrame,
     constants: RobotConstants,
-    # outputs (read-modify-write)
-    air_time: wp.array2d[float],
-    touchdown_air_time: wp.array2d[float],
-    support_leg: wp.array[wp.int32],
-    last_support_leg: wp.array[wp.int32],
-    support_switched: wp.array[float],
-    single_stance_time: wp.array[float],
-    prev_wheel_vel: wp.array2d[float],
-    wheel_torque: wp.array2d[float],
+    # read-modify-write
+    state: RewardStateArrays,
 ):
     """Advance the reward state of one world by one control step (module docstring definitions)."""
     world = wp.tid()
@@ -97,11 +118,11 @@ def update_reward_state_kernel(
     for foot in range(2):
         touching = wp.where(foot == 0, left, right)
         if touching:
-            touchdown_air_time[world, foot] = air_time[world, foot]
-            air_time[world, foot] = 0.0
+            state.touchdown_air_time[world, foot] = state.air_time[world, foot]
+            state.air_time[world, foot] = 0.0
         else:
-            touchdown_air_time[world, foot] = 0.0
-            air_time[world, foot] = air_time[world, foot] + dt
+            state.touchdown_air_time[world, foot] = 0.0
+            state.air_time[world, foot] = state.air_time[world, foot] + dt
     support = int(-1)
     if left and not right:
         support = 0
@@ -109,52 +130,46 @@ def update_reward_state_kernel(
         support = 1
     switched = float(0.0)
     if support >= 0:
-        if last_support_leg[world] >= 0 and support != last_support_leg[world]:
+        if state.last_support_leg[world] >= 0 and support != state.last_support_leg[world]:
             switched = 1.0
-        last_support_leg[world] = support
-        if support == support_leg[world]:
-            single_stance_time[world] = single_stance_time[world] + dt
+        state.last_support_leg[world] = support
+        if support == state.support_leg[world]:
+            state.single_stance_time[world] = state.single_stance_time[world] + dt
         else:
-            single_stance_time[world] = dt
+            state.single_stance_time[world] = dt
     else:
-        single_stance_time[world] = 0.0
-    support_leg[world] = support
-    support_switched[world] = switched
+        state.single_stance_time[world] = 0.0
+    state.support_leg[world] = support
+    state.support_switched[world] = switched
     damping = constants.wheel_damping[world]
     for i in range(wp.static(NUM_WHEELS)):
         omega = frame.wheel_vel[world, i]
-        wheel_torque[world, i] = constants.wheel_inertia * (omega - prev_wheel_vel[world, i]) / dt + damping * omega
-        prev_wheel_vel[world, i] = omega
+        spin_up = (omega - state.prev_wheel_vel[world, i]) / dt
+        state.wheel_torque[world, i] = constants.wheel_inertia * spin_up + damping * omega
+        state.prev_wheel_vel[world, i] = omega
 
 
 @wp.kernel
 def reset_reward_state_kernel(
     frame: RobotFrame,
     reset_mask: wp.array[wp.int32],
-    # outputs
-    air_time: wp.array2d[float],
-    touchdown_air_time: wp.array2d[float],
-    support_leg: wp.array[wp.int32],
-    last_support_leg: wp.array[wp.int32],
-    support_switched: wp.array[float],
-    single_stance_time: wp.array[float],
-    prev_wheel_vel: wp.array2d[float],
-    wheel_torque: wp.array2d[float],
+    # output
+    state: RewardStateArrays,
 ):
     """Put the state of worlds in ``reset_mask`` back to its reset values."""
     world = wp.tid()
     if reset_mask[world] == 0:
         return
     for foot in range(wp.static(NUM_FEET)):
-        air_time[world, foot] = 0.0
-        touchdown_air_time[world, foot] = 0.0
-    support_leg[world] = -1
-    last_support_leg[world] = -1
-    support_switched[world] = 0.0
-    single_stance_time[world] = 0.0
+        state.air_time[world, foot] = 0.0
+        state.touchdown_air_time[world, foot] = 0.0
+    state.support_leg[world] = -1
+    state.last_support_leg[world] = -1
+    state.support_switched[world] = 0.0
+    state.single_stance_time[world] = 0.0
     for i in range(wp.static(NUM_WHEELS)):
-        prev_wheel_vel[world, i] = frame.wheel_vel[world, i]
-        wheel_torque[world, i] = 0.0
+        state.prev_wheel_vel[world, i] = frame.wheel_vel[world, i]
+        state.wheel_torque[world, i] = 0.0
 
 
 def launch_update_reward_state(
@@ -162,7 +177,7 @@ def launch_update_reward_state(
 ) -> None:
     """Advance the reward state by one control step (call before the reward launch)."""
     wp.launch(update_reward_state_kernel, dim=state.support_leg.shape[0], inputs=[frame, constants],
-              outputs=state.arrays(), device=device)
+              outputs=[state.bundle()], device=device)
 
 
 def launch_reset_reward_state(
@@ -170,4 +185,4 @@ def launch_reset_reward_state(
 ) -> None:
     """Reset the state of the masked worlds (``reset_mask [W]`` int32, nonzero = reset) from ``frame``."""
     wp.launch(reset_reward_state_kernel, dim=state.support_leg.shape[0], inputs=[frame, reset_mask],
-              outputs=state.arrays(), device=device)
+              outputs=[state.bundle()], device=device)
