@@ -10,7 +10,6 @@ import onnxruntime as ort
 import pytest
 import torch
 
-from newton_skate.amp.runner import CheckpointMismatchError
 from newton_skate.training.train import TrainArgs, build_run, run_train
 
 
@@ -98,7 +97,8 @@ def test_time_budget_stops_training_and_other_gait_checkpoint_is_refused(tmp_pat
         assert noise not in out, noise
     assert sorted(p.name for p in log_dir.glob("model_*.pt")) == ["model_0.pt"]
     assert (log_dir / "exported" / "policy.onnx").is_file()
-    with pytest.raises(CheckpointMismatchError, match="checkpoint is for gait 'pump', this run trains 'push'"):
+    # refused by the one check of the arguments, before an env is built
+    with pytest.raises(ValueError, match="checkpoint of the pump gait, this run is --gait push"):
         build_run(tiny_args(tmp_path, "push", resume=log_dir / "model_0.pt"))
 
 
