@@ -227,9 +227,9 @@ def main(args: Args) -> None:
         if "untrained_first_episode_s" in previous.get(gait, {}):
             baselines[gait] = summaries[gait]["untrained_first_episode_s"] = previous[gait]["untrained_first_episode_s"]
         if args.baseline and not args.report_only:
-            from newton_skate.analysis.start_probes import _probe_std, probe_noise
+            from newton_skate.analysis.start_probes import noise_probe_std, probe_noise
 
-            probe = probe_noise(gait, action_std=_probe_std(gait, _NoStd()), num_envs=32)
+            probe = probe_noise(gait, action_std=noise_probe_std(gait), num_envs=32)
             baselines[gait] = probe.mean_up_seconds
             summaries[gait]["untrained_first_episode_s"] = probe.mean_up_seconds
         print(format_summary(gait, summaries[gait], args), flush=True)
@@ -241,13 +241,6 @@ def read_csv_rows(path: Path) -> list[dict]:
     """Rows written by ``main`` back as numbers (None where empty)."""
     with open(path, newline="") as file:
         return [{k: (None if v in ("", "None") else float(v)) for k, v in row.items()} for row in csv.DictReader(file)]
-
-
-class _NoStd:
-    """``start_probes._probe_std``'s arguments for the actor's own initial std."""
-
-    action_std = None
-    std_fraction = None
 
 
 def _control_dt() -> float:

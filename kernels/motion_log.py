@@ -106,9 +106,8 @@ def launch_motion_log(
     device=None,
 ) -> None:
     """Write the ``MOTION_LOG_KEYS`` entries at ``log_values[offset:]`` for this step (module docstring);
-    ``distance [W]`` carries each world's forward distance since its reset; ``scratch`` is ``[SCRATCH_SIZE]``."""
-    if track_weight == 0.0:
-        raise ValueError("the motion log needs the nonzero weight of track_lin_vel_x_exp")
+    ``distance [W]`` carries each world's forward distance since its reset; ``scratch`` is ``[SCRATCH_SIZE]``;
+    ``track_weight`` must be nonzero (checked once, where the env is built)."""
     scratch.zero_()
     wp.launch(
         accumulate_motion_log_kernel,

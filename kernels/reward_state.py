@@ -25,6 +25,7 @@ step after a reset does not see a fake wheel acceleration), ``wheel_torque`` 0.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import warp as wp
 
@@ -78,14 +79,12 @@ class RewardState:
         return [self.air_time, self.touchdown_air_time, self.support_leg, self.last_support_leg,
                 self.support_switched, self.single_stance_time, self.prev_wheel_vel, self.wheel_torque]
 
+    @cached_property
     def bundle(self) -> RewardStateArrays:
         """The arrays as one ``wp.struct``, built once (it references them: the arrays are only written in place)."""
-        bundle = self.__dict__.get("_bundle")
-        if bundle is None:
-            bundle = RewardStateArrays()
-            for name in _STATE_FIELDS:
-                setattr(bundle, name, getattr(self, name))
-            self.__dict__["_bundle"] = bundle
+        bundle = RewardStateArrays()
+        for name in _STATE_FIELDS:
+            setattr(bundle, name, getattr(self, name))
         return bundle
 
 
@@ -177,7 +176,7 @@ def launch_update_reward_state(
 ) -> None:
     """Advance the reward state by one control step (call before the reward launch)."""
     wp.launch(update_reward_state_kernel, dim=state.support_leg.shape[0], inputs=[frame, constants],
-              outputs=[state.bundle()], device=device)
+              outputs=[state.bundle], device=device)
 
 
 def launch_reset_reward_state(
@@ -185,4 +184,4 @@ def launch_reset_reward_state(
 ) -> None:
     """Reset the state of the masked worlds (``reset_mask [W]`` int32, nonzero = reset) from ``frame``."""
     wp.launch(reset_reward_state_kernel, dim=state.support_leg.shape[0], inputs=[frame, reset_mask],
-              outputs=[state.bundle()], device=device)
+              outputs=[state.bundle], device=device)

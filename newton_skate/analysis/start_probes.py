@@ -201,18 +201,19 @@ def mark_start_windows(gait: str, *, num_envs: int = 512, passes: int = 2, secon
     return report
 
 
-def _probe_std(gait: str, args) -> float | list[float]:
-    """The noise probe's std: ``--action-std``, else ``--std-fraction`` of each joint's range, else the actor's."""
+def noise_probe_std(gait: str, *, action_std: float | None = None,
+                    std_fraction: float | None = None) -> float | list[float]:
+    """The noise probe's std: ``action_std``, else ``std_fraction`` of each joint's range, else the actor's own."""
     import dataclasses as dc
 
     from newton_skate.amp.runner_cfg import amp_runner_cfg, initial_action_std
     from newton_skate.tasks import GAITS
 
-    if args.action_std is not None:
-        return args.action_std
+    if action_std is not None:
+        return action_std
     learner = amp_runner_cfg(gait)
-    if args.std_fraction is not None:
-        learner = dc.replace(learner, init_noise_std_range_fraction=args.std_fraction)
+    if std_fraction is not None:
+        learner = dc.replace(learner, init_noise_std_range_fraction=std_fraction)
     std = initial_action_std(learner, GAITS[gait]().actions.action_scale)
     return std[0] if learner.init_noise_std_range_fraction is None else std
 
@@ -251,7 +252,9 @@ def main(argv: list[str] | None = None) -> None:
             elif name == "open_loop":
                 result = probe_open_loop(gait, num_envs=args.num_envs)
             else:
-                result = probe_noise(gait, action_std=_probe_std(gait, args), num_envs=args.num_envs)
+                result = probe_noise(gait, action_std=noise_probe_std(gait, action_std=args.action_std,
+                                                                       std_fraction=args.std_fraction),
+                                     num_envs=args.num_envs)
             print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}"
                            for k, v in dataclasses.asdict(result).items()), flush=True)
 

@@ -272,6 +272,8 @@ class SkateEnv(VecEnv):
         """Per world: forward distance [m] travelled since its reset (``Motion/episode_forward_distance``)."""
         self._track_term = self.term_keys.index("track_lin_vel_x_exp")
         self._track_weight = float(self.cfg.rewards.track_lin_vel_x_exp)
+        if self._track_weight == 0.0:
+            raise ValueError("the motion log (kernels/motion_log.py) needs a nonzero track_lin_vel_x_exp weight")
         self._log_values_t = wp.to_torch(self._log_values)
         self._curriculum_terms = wp.array(
             np.array([self.term_keys.index(e.key) for e in self.cfg.curricula] or [0], dtype=np.int32),
