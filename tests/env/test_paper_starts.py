@@ -57,7 +57,10 @@ def test_default_starts_keep_the_standing_hold():
 @pytest.mark.slow
 @pytest.mark.parametrize("gait", ["pump", "push"])
 def test_at_most_a_quarter_of_the_reference_starts_fall_within_2_s_under_zero_actions(gait):
-    env, _ = _reference_start_env(gait, num_envs=32, seed=4)
+    env, dataset = _reference_start_env(gait, num_envs=32, seed=4)
+    # the starts measured are the paper's moving ones: standing starts would pass the fall rate trivially
+    speed = dataset.window_forward_speed.numpy()[env._reference_window.numpy()]
+    assert np.percentile(speed, 90) >= P90_START_SPEED[gait], np.percentile(speed, 90)
     alive = np.ones(env.num_envs, dtype=bool)
     zeros = torch.zeros(env.num_envs, env.num_actions)
     for _ in range(int(round(2.0 / env.dt))):
