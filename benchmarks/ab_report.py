@@ -53,8 +53,9 @@ def summary_rows(arms: dict[str, dict]) -> list[dict]:
 
 
 def markdown(rows: list[dict]) -> str:
-    keys = ("episode_length_s", "move_forward_speed", "move_speed_ratio", "move_tracking",
-            "episode_forward_distance", "value_loss", "kl_last", "style_reward_per_step")
+    keys = ("episode_length_s", "move_forward_speed", "move_speed_ratio", "rest_start_move_speed_ratio",
+            "move_tracking", "episode_forward_distance", "rest_start_episode_forward_distance", "value_loss", "kl_last",
+            "style_reward_per_step")
     head = "| arm | gait | it | " + " | ".join(f"{k} (15-24 → last 10)" for k in keys) + " |"
     lines = [head, "|" + "---|" * (3 + len(keys))]
     for row in rows:

@@ -29,9 +29,16 @@ MOTION_LOG_KEYS = (
     "Motion/move_tracking",
     "Motion/move_fraction",
     "Motion/episode_forward_distance",
+    "Motion/rest_start_fraction",
+    "Motion/rest_start_move_forward_speed",
+    "Motion/rest_start_move_speed_ratio",
+    "Motion/rest_start_episode_forward_distance",
 )
-SCRATCH_SIZE = 7
-"""speed sum, command sum, phi sum, move count, distance sum of ending worlds, ending count, world count."""
+SCRATCH_SIZE = 13
+"""speed sum, command sum, phi sum, move count, distance sum of ending worlds, ending count, world count; then for
+the rest starts: speed sum, command sum, move count, distance sum of ending worlds, ending count, world count."""
+START_PENDING, START_AT_REST, START_MOVING = 0, 1, 2
+"""Per-world start class: set on an episode's first step from its forward speed."""
 
 
 @wp.kernel
@@ -41,12 +48,15 @@ def accumulate_motion_log_kernel(
     root_lin_vel: wp.array[wp.vec3],
     command: wp.array[wp.vec3],
     terms: wp.array2d[float],
+    start_root_quat: wp.array[wp.quat],
+    start_root_lin_vel: wp.array[wp.vec3],
     track_term: int,
     track_weight_dt: float,
     move_threshold: float,
     dt: float,
     # in/out
     distance: wp.array[float],
+    start_class: wp.array[wp.int32],
     scratch: wp.array[float],
 ):
     world = wp.tid()
@@ -55,18 +65,34 @@ def accumulate_motion_log_kernel(
     forward = v[0] * wp.cos(yaw) + v[1] * wp.sin(yaw)
     if not wp.isfinite(forward):
         forward = 0.0  # a diverged world (it is reset this step) must not poison the means
+    if start_class[world] == START_PENDING:
+        v0 = start_root_lin_vel[world]
+        yaw0 = yaw_from_quat(start_root_quat[world])
+        start_forward = v0[0] * wp.cos(yaw0) + v0[1] * wp.sin(yaw0)
+        start_class[world] = wp.where(wp.abs(start_forward) < move_threshold, START_AT_REST, START_MOVING)
+    at_rest = start_class[world] == START_AT_REST
     travelled = distance[world] + forward * dt
     wp.atomic_add(scratch, 6, 1.0)
+    if at_rest:
+        wp.atomic_add(scratch, 12, 1.0)
     commanded = command[world][0]
     if commanded > move_threshold:
         wp.atomic_add(scratch, 0, forward)
         wp.atomic_add(scratch, 1, commanded)
         wp.atomic_add(scratch, 2, terms[world, track_term] / track_weight_dt)
         wp.atomic_add(scratch, 3, 1.0)
+        if at_rest:
+            wp.atomic_add(scratch, 7, forward)
+            wp.atomic_add(scratch, 8, commanded)
+            wp.atomic_add(scratch, 9, 1.0)
     if done[world] != 0:
         wp.atomic_add(scratch, 4, travelled)
         wp.atomic_add(scratch, 5, 1.0)
+        if at_rest:
+            wp.atomic_add(scratch, 10, travelled)
+            wp.atomic_add(scratch, 11, 1.0)
         travelled = 0.0
+        start_class[world] = START_PENDING  # the world is reset after this step: classify its next episode
     distance[world] = travelled
 
 
@@ -86,6 +112,12 @@ def finish_motion_log_kernel(
     log_values[offset + 4] = moving / wp.max(scratch[6], 1.0)
     if scratch[5] > 0.0:
         log_values[offset + 5] = scratch[4] / scratch[5]
+    log_values[offset + 6] = scratch[12] / wp.max(scratch[6], 1.0)
+    if scratch[9] > 0.0:
+        log_values[offset + 7] = scratch[7] / scratch[9]
+        log_values[offset + 8] = scratch[7] / wp.max(scratch[8], 1e-6)
+    if scratch[11] > 0.0:
+        log_values[offset + 9] = scratch[10] / scratch[11]
 
 
 def launch_motion_log(
@@ -94,27 +126,32 @@ def launch_motion_log(
     root_lin_vel: wp.array,
     command: wp.array,
     terms: wp.array,
+    start_root_quat: wp.array,
+    start_root_lin_vel: wp.array,
     *,
     track_term: int,
     track_weight: float,
     move_threshold: float,
     dt: float,
     distance: wp.array,
+    start_class: wp.array,
     scratch: wp.array,
     log_values: wp.array,
     offset: int,
     device=None,
 ) -> None:
     """Write the ``MOTION_LOG_KEYS`` entries at ``log_values[offset:]`` for this step (module docstring);
-    ``distance [W]`` carries each world's forward distance since its reset; ``scratch`` is ``[SCRATCH_SIZE]``;
+    ``start_root_*`` are the reset states the worlds' episodes started from; ``distance [W]`` carries each world's
+    forward distance since its reset, ``start_class [W]`` (int32, zeros at construction) whether its episode
+    started at rest; ``scratch`` is ``[SCRATCH_SIZE]``;
     ``track_weight`` must be nonzero (checked once, where the env is built)."""
     scratch.zero_()
     wp.launch(
         accumulate_motion_log_kernel,
         dim=done.shape[0],
-        inputs=[done, root_quat, root_lin_vel, command, terms, int(track_term), float(track_weight * dt),
-                float(move_threshold), float(dt)],
-        outputs=[distance, scratch],
+        inputs=[done, root_quat, root_lin_vel, command, terms, start_root_quat, start_root_lin_vel, int(track_term),
+                float(track_weight * dt), float(move_threshold), float(dt)],
+        outputs=[distance, start_class, scratch],
         device=device,
     )
     wp.launch(finish_motion_log_kernel, dim=1, inputs=[scratch, int(offset)], outputs=[log_values], device=device)

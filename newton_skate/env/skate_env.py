@@ -270,6 +270,8 @@ class SkateEnv(VecEnv):
         self._motion_scratch = wp.zeros(motion_log.SCRATCH_SIZE, dtype=float, device=dev)
         self._forward_distance = wp.zeros(self.num_envs, dtype=float, device=dev)
         """Per world: forward distance [m] travelled since its reset (``Motion/episode_forward_distance``)."""
+        self._start_class = wp.zeros(self.num_envs, dtype=wp.int32, device=dev)
+        """Per world: did its episode start at rest (``Motion/rest_start_*``; ``motion_log.START_*``)."""
         self._track_term = self.term_keys.index("track_lin_vel_x_exp")
         self._track_weight = float(self.cfg.rewards.track_lin_vel_x_exp)
         if self._track_weight == 0.0:
@@ -329,6 +331,8 @@ class SkateEnv(VecEnv):
     def reset(self) -> TensorDict:
         """Reset every world (also called by the constructor) and return the observations."""
         self.buf.done.fill_(1)
+        self._forward_distance.zero_()  # every episode starts afresh: its distance and its start class
+        self._start_class.zero_()
         self._reset_done_worlds()
         if self.randomize:  # everyone gets fresh draws now
             self._apply_pending_randomization()
@@ -443,10 +447,11 @@ class SkateEnv(VecEnv):
         )
         s = self.sim.buffers
         motion_log.launch_motion_log(
-            b.done, s.root_quat_w, s.root_lin_vel_w, b.command, b.terms_out, track_term=self._track_term,
+            b.done, s.root_quat_w, s.root_lin_vel_w, b.command, b.terms_out, s.reset_root_quat, s.reset_root_lin_vel,
+            track_term=self._track_term,
             track_weight=self._track_weight, move_threshold=self.cfg.reward_params.moving_command_threshold,
-            dt=self.dt, distance=self._forward_distance, scratch=self._motion_scratch, log_values=self._log_values,
-            offset=self._motion_log_offset, device=dev,
+            dt=self.dt, distance=self._forward_distance, start_class=self._start_class, scratch=self._motion_scratch,
+            log_values=self._log_values, offset=self._motion_log_offset, device=dev,
         )
         self._reset_done_worlds()
         self._compute_observations(b.done)

@@ -47,7 +47,9 @@ PROGRESS_COLUMNS = (
     "sim_step_counter",
     "mean_episode_length_s", "mean_task_reward", "mean_style_reward", "d_ref_minus_d_pi", "style_share",
     "action_std", "learning_rate", "kl_first", "kl_last", "lr_min", "lr_max",
-    "move_forward_speed", "move_speed_ratio", "move_tracking", "episode_forward_distance", "value_loss", "overrides",
+    "move_forward_speed", "move_speed_ratio", "move_tracking", "episode_forward_distance",
+    "rest_start_fraction", "rest_start_move_forward_speed", "rest_start_move_speed_ratio",
+    "rest_start_episode_forward_distance", "value_loss", "overrides",
 )
 """Fixed leading columns; ``term_<reason>`` (termination shares) and ``eval_*`` columns follow."""
 
@@ -108,6 +110,10 @@ def training_columns(iterations: list[dict], control_dt: float, last: int = STAT
         "move_speed_ratio": mean(lambda it: first(it, ("episode", "Motion/move_speed_ratio"))),
         "move_tracking": mean(lambda it: first(it, ("episode", "Motion/move_tracking"))),
         "episode_forward_distance": mean(lambda it: first(it, ("episode", "Motion/episode_forward_distance"))),
+        # the same from rest only: moving starts coast on passive wheels, so only these show speed being made
+        **{key: mean(lambda it, key=key: first(it, ("episode", f"Motion/{key}")))
+           for key in ("rest_start_fraction", "rest_start_move_forward_speed", "rest_start_move_speed_ratio",
+                       "rest_start_episode_forward_distance")},
         "value_loss": mean(lambda it: first(it, ("losses", "value"), ("losses", "value_function"))),
     }
     names = dict.fromkeys(k for it in tail for k in it.get("episode", {}) if k.startswith("Episode_Termination/"))

@@ -8,6 +8,7 @@ import torch
 
 from newton_skate.env.skate_env import SkateEnv
 from newton_skate.kernels.motion_log import MOTION_LOG_KEYS
+from newton_skate.motion.dataset import MotionDataset, default_dataset_path
 from newton_skate.tasks import GAITS
 
 
@@ -39,9 +40,56 @@ def test_a_standing_robot_reads_as_not_moving_and_a_pushed_one_as_moving():
         seen.append(_log(extras))
     assert seen[0]["Motion/move_forward_speed"] > 0.3
     assert seen[0]["Motion/move_speed_ratio"] > 0.75
+    # the evaluation's starts are at rest: the rest-start entries are the same worlds, kicked mid-episode
+    assert seen[0]["Motion/rest_start_fraction"] == pytest.approx(1.0)
+    assert seen[0]["Motion/rest_start_move_speed_ratio"] == pytest.approx(seen[0]["Motion/move_speed_ratio"])
     assert seen[25]["Motion/move_tracking"] > 0.7  # phi reads the filtered velocity (alpha 0.1): it lags the kick
     # gliding ~0.38 m/s for the rest of the 0.6 s episode: ~0.21 m forward
     assert ended is not None and 0.16 < ended < 0.25, ended
+    assert _log(extras)["Motion/rest_start_episode_forward_distance"] == pytest.approx(ended)
+    env.close()
+
+
+def _start_forward_speed(env: SkateEnv) -> np.ndarray:
+    """Heading-frame forward speed of each world's reset state (the first step's carries a settling transient)."""
+    s = env.sim.buffers
+    v, q = s.reset_root_lin_vel.numpy(), s.reset_root_quat.numpy()  # quaternions x, y, z, w
+    yaw = np.arctan2(2 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]), 1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2))
+    return v[:, 0] * np.cos(yaw) + v[:, 1] * np.sin(yaw)
+
+
+def test_random_frame_starts_in_motion_are_not_counted_as_rest_starts():
+    cfg = GAITS["push"]()
+    cfg.reset.reference_fraction = 0.5  # half default starts (at rest), half the paper's random frames (moving)
+    env = SkateEnv(cfg, num_envs=24, device="cpu", seed=3,
+                   motion=MotionDataset(default_dataset_path("push"), device="cpu"))
+    zeros = torch.zeros(24, env.num_actions)
+    at_rest = np.abs(_start_forward_speed(env)) < cfg.reward_params.moving_command_threshold
+    _, _, done, extras = env.step(zeros)
+    assert not bool(done.any())
+    log = _log(extras)
+    assert 4 < at_rest.sum() < 20, at_rest.sum()
+    assert log["Motion/rest_start_fraction"] == pytest.approx(at_rest.mean())
+    # the moving starts carry the overall speed up; the rest starts have made none (their first step settles back)
+    assert log["Motion/move_forward_speed"] > log["Motion/rest_start_move_forward_speed"] + 0.2
+    env.close()
+
+
+def test_an_explicit_reset_starts_every_episode_afresh():
+    cfg = GAITS["pump"](evaluation=True)
+    cfg.episode_length = 0.3
+    env = SkateEnv(cfg, num_envs=2, device="cpu", seed=1)
+    zeros = torch.zeros(2, env.num_actions)
+    env.kick_base(np.tile([0.5, 0.0, 0.0], (2, 1)))
+    for _ in range(5):
+        env.step(zeros)
+    env.reset()  # the kicked distance (~0.1 m) must not be carried into the standing episode that follows
+    for _ in range(40):
+        _, _, done, extras = env.step(zeros)
+        if bool(done.any()):
+            break
+    assert bool(done.any())
+    assert abs(_log(extras)["Motion/episode_forward_distance"]) < 0.02
     env.close()
 
 
