@@ -8,6 +8,7 @@ none.
 
 from __future__ import annotations
 
+import gzip
 import json
 from pathlib import Path
 
@@ -21,18 +22,26 @@ def append_iteration(log_dir: str | Path, summary: dict) -> None:
         file.write(json.dumps(summary) + "\n")
 
 
+def find_iterations_file(run_dir: str | Path) -> Path | None:
+    """``run_dir``'s ``iterations.jsonl``, else its ``iterations.jsonl.gz``, else None."""
+    for name in (ITERATIONS_FILENAME, ITERATIONS_FILENAME + ".gz"):
+        if (path := Path(run_dir) / name).is_file():
+            return path
+    return None
+
+
 def read_iterations(path: str | Path) -> list[dict]:
     """Return the summaries of a run folder's ``iterations.jsonl`` (or of that file itself); [] when absent.
 
+    A folder may hold it gzipped (``iterations.jsonl.gz``: committed results, which every GPU call carries).
     Blank lines, and a line cut off by a killed process (not valid JSON, or not a JSON object), are skipped.
     """
-    path = Path(path)
-    if path.is_dir():
-        path = path / ITERATIONS_FILENAME
-    if not path.is_file():
+    path = find_iterations_file(path) if Path(path).is_dir() else Path(path)
+    if path is None or not path.is_file():
         return []
+    text = gzip.decompress(path.read_bytes()).decode() if path.suffix == ".gz" else path.read_text()
     rows = []
-    for line in path.read_text().splitlines():
+    for line in text.splitlines():
         try:
             row = json.loads(line)
         except json.JSONDecodeError:

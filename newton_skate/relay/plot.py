@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from newton_skate.amp.iteration_log import ITERATIONS_FILENAME, read_iterations
+from newton_skate.amp.iteration_log import find_iterations_file, read_iterations
 from newton_skate.cli import CliError, MissingInputError
 
 PROGRESS_FILENAME = "progress.csv"
@@ -127,7 +127,7 @@ def find_iteration_logs(relay_dir: Path, runs: list[str], log_roots: list[Path] 
     found = {}
     for run in runs:
         for root in roots:
-            if (path := root / run / ITERATIONS_FILENAME).is_file():
+            if (path := find_iterations_file(root / run)) is not None:
                 found[run] = path
                 break
     return found

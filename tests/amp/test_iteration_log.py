@@ -33,3 +33,18 @@ def test_train_counts_env_steps_through_the_tolerant_reader(tmp_path):
         file.write('{"iteration": 3, "env_st')
     assert _env_steps_in_run(tmp_path, 2) == 20 and _env_steps_in_run(tmp_path, None) is None
     assert _env_steps_in_run(tmp_path / "none", 2) is None
+
+
+
+def test_a_gzipped_log_reads_like_the_plain_one(tmp_path):
+    """Committed results keep ``iterations.jsonl.gz``: every GPU call carries the tracked tree (64 MiB in all)."""
+    import gzip
+
+    rows = [{"iteration": i, "env_steps": 96} for i in range(3)]
+    for row in rows:
+        append_iteration(tmp_path, row)
+    packed = tmp_path / "packed"
+    packed.mkdir()
+    gz = packed / (ITERATIONS_FILENAME + ".gz")
+    gz.write_bytes(gzip.compress((tmp_path / ITERATIONS_FILENAME).read_bytes()))
+    assert read_iterations(packed) == rows and read_iterations(gz) == rows

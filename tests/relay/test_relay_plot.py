@@ -170,10 +170,14 @@ def test_relay_plot_cli_on_the_committed_relays(tmp_path, capsys):
         assert relay_main(["plot", str(folder), "--out", str(out)]) == 0
         assert str(out) in capsys.readouterr().out
         _png_size(out)
+    # policies/pump: the 2026-12-15 relay (noted: the observation bug) and the fresh relay of 2026-12-23 after it
     drawn = plot_relay(REPO / "policies" / "pump", tmp_path / "pump.png")
     progress = REPO / "policies" / "pump" / PROGRESS_FILENAME
-    assert len(drawn.iteration_logs) == len(_csv_column(progress, "total_env_steps"))
-    assert all(s.old for s in drawn.series)
-    (length,) = drawn.find("episode_length", "mean_episode_length_s", old=True)
-    np.testing.assert_array_equal(length.values, _csv_column(progress, "mean_episode_length_s"))
-    np.testing.assert_array_equal(length.env_steps, _csv_column(progress, "total_env_steps"))
+    with progress.open(newline="") as file:
+        noted = [bool(r.get("note")) for r in csv.DictReader(file)]
+    assert len(drawn.iteration_logs) == len(noted) and any(noted) and not all(noted)
+    for old in (True, False):
+        (length,) = drawn.find("episode_length", "mean_episode_length_s", old=old)
+        rows = [i for i, n in enumerate(noted) if n == old]
+        np.testing.assert_array_equal(length.values, np.array(_csv_column(progress, "mean_episode_length_s"))[rows])
+        np.testing.assert_array_equal(length.env_steps, np.array(_csv_column(progress, "total_env_steps"))[rows])
