@@ -70,7 +70,7 @@ def write_figure(arms: dict[str, dict], path: Path) -> None:
     results: dict[str, dict[str, list[dict]]] = {}
     for name, arm in arms.items():
         results.setdefault(arm["gait"], {})[name] = arm["rows"]
-    panels = (*PANELS[:3], ("value_loss", "value loss"), PANELS[3])
+    panels = (*PANELS[:4], ("value_loss", "value loss"), PANELS[4])
     draw(dict(sorted(results.items())), path, panels=panels)
 
 

@@ -164,6 +164,7 @@ def train(gait: str, args: Args, log_root: Path, arm: str) -> subprocess.Popen:
 
 
 PANELS = (("episode_length_s", "mean episode length [s]"), ("move_forward_speed", "move-phase forward speed [m/s]"),
+          ("rest_start_move_speed_ratio", "speed / command, rest starts"),
           ("move_tracking", "move-phase tracking phi"), ("style_reward_per_step", "style r_amp per step"))
 """(column, axis label) of the figure's rows."""
 ARM_COLOURS = {"trained": "C0", "frozen": "C7"}
