@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from newton_skate.kernels.math import yaw_from_quat
+from newton_skate.kernels.math import rotate_into_yaw_frame
 
 MOTION_LOG_KEYS = (
     "Motion/move_forward_speed",
@@ -38,7 +38,7 @@ SCRATCH_SIZE = 13
 """speed sum, command sum, phi sum, move count, distance sum of ending worlds, ending count, world count; then for
 the rest starts: speed sum, command sum, move count, distance sum of ending worlds, ending count, world count."""
 START_PENDING, START_AT_REST, START_MOVING = 0, 1, 2
-"""Per-world start class: set on an episode's first step from its forward speed."""
+"""Per-world start class: set on an episode's first step from its reset state's forward speed."""
 
 
 @wp.kernel
@@ -60,15 +60,11 @@ def accumulate_motion_log_kernel(
     scratch: wp.array[float],
 ):
     world = wp.tid()
-    v = root_lin_vel[world]
-    yaw = yaw_from_quat(root_quat[world])
-    forward = v[0] * wp.cos(yaw) + v[1] * wp.sin(yaw)
+    forward = rotate_into_yaw_frame(root_quat[world], root_lin_vel[world])[0]
     if not wp.isfinite(forward):
         forward = 0.0  # a diverged world (it is reset this step) must not poison the means
     if start_class[world] == START_PENDING:
-        v0 = start_root_lin_vel[world]
-        yaw0 = yaw_from_quat(start_root_quat[world])
-        start_forward = v0[0] * wp.cos(yaw0) + v0[1] * wp.sin(yaw0)
+        start_forward = rotate_into_yaw_frame(start_root_quat[world], start_root_lin_vel[world])[0]
         start_class[world] = wp.where(wp.abs(start_forward) < move_threshold, START_AT_REST, START_MOVING)
     at_rest = start_class[world] == START_AT_REST
     travelled = distance[world] + forward * dt

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from newton_skate.env.skate_env import SkateEnv
+from newton_skate.eval.metrics import to_yaw_frame
 from newton_skate.kernels.motion_log import MOTION_LOG_KEYS
 from newton_skate.motion.dataset import MotionDataset, default_dataset_path
 from newton_skate.tasks import GAITS
@@ -53,9 +54,7 @@ def test_a_standing_robot_reads_as_not_moving_and_a_pushed_one_as_moving():
 def _start_forward_speed(env: SkateEnv) -> np.ndarray:
     """Heading-frame forward speed of each world's reset state (the first step's carries a settling transient)."""
     s = env.sim.buffers
-    v, q = s.reset_root_lin_vel.numpy(), s.reset_root_quat.numpy()  # quaternions x, y, z, w
-    yaw = np.arctan2(2 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]), 1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2))
-    return v[:, 0] * np.cos(yaw) + v[:, 1] * np.sin(yaw)
+    return to_yaw_frame(s.reset_root_lin_vel.numpy(), s.reset_root_quat.numpy())[:, 0]
 
 
 def test_random_frame_starts_in_motion_are_not_counted_as_rest_starts():
