@@ -5,8 +5,10 @@
 #   bash benchmarks/gpu_ab.sh [--minutes M] [--envs N] [--seed S] [--out DIR] [--cache DIR] [--pack-cache] \
 #        ARM_SPEC [ARM_SPEC ...]
 #   ARM_SPEC = name:gait[:KEY=VALUE[;KEY=VALUE...]]   (train.py --set overrides, ";"-separated; none = the defaults;
-#              the key num_envs=N sets that arm's worlds instead of --envs)
-#   e.g.  pump_new:pump  'pump_old:pump:env.reset.speed_tolerance=0.05;ppo.learning_rate=1e-3'  pump_16k:pump:num_envs=16384
+#              the key num_envs=N sets that arm's worlds instead of --envs; resume=DIR branches the arm off a relay
+#              folder, e.g. resume=policies/push: its networks, normalisers, counters and stored --set list, no hand-over)
+#   e.g.  push_sigma1:push:'resume=policies/push;env.reward_params.sigma_lin_vel=1.0'
+#         pump_new:pump  'pump_old:pump:env.reset.speed_tolerance=0.05;ppo.learning_rate=1e-3'  pump_16k:pump:num_envs=16384
 #
 # Unpack here with: tar -xf <files_at>/ab_<arm>.tar  (writes benchmarks/results/<stamp>_ab/<arm>/...), then
 # python -m benchmarks.ab_report benchmarks/results/<stamp>_ab.
@@ -41,18 +43,22 @@ python3 -c "import torch, warp, newton, rsl_rl; print('[gpu_ab] torch', torch.__
 torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'cpu')" || { stamp "install check failed"; exit 3; }
 
 run_arm() {
-  local spec="$1" name gait sets=() rundir arm_envs="$envs"
+  local spec="$1" name gait sets=() resume=() rundir arm_envs="$envs"
   name="${spec%%:*}"; local rest="${spec#*:}"; gait="${rest%%:*}"
   if [ "$rest" != "$gait" ]; then
     IFS=';' read -ra kvs <<< "${rest#*:}"
     for kv in "${kvs[@]}"; do
-      case "$kv" in num_envs=*) arm_envs="${kv#num_envs=}" ;; *) sets+=(--set "$kv") ;; esac
+      case "$kv" in
+        num_envs=*) arm_envs="${kv#num_envs=}" ;;
+        resume=*) resume=(--resume "${kv#resume=}") ;;
+        *) sets+=(--set "$kv") ;;
+      esac
     done
   fi
   rundir="/tmp/ab_runs/$gait/$name"
   timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --gait "$gait" --num-envs "$arm_envs" --seed "$seed" \
     --max-iterations 1000000 --max-minutes "$minutes" --save-interval 1000000 --run-name "$name" \
-    --log-root /tmp/ab_runs --overwrite "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
+    --log-root /tmp/ab_runs --overwrite "${resume[@]}" "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
   local rc=$?
   local keep="$stamp_dir/$name"; mkdir -p "$keep"
   tail -n 80 "/tmp/ab_$name.log" > "$keep/train_tail.log"
