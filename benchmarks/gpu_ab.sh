@@ -3,7 +3,8 @@
 # budget; each arm's iterations.jsonl, config.json and log tail come back in $OUT/ab_<arm>.tar as soon as it ends.
 #
 #   bash benchmarks/gpu_ab.sh [--minutes M] [--envs N] [--seed S] [--out DIR] [--cache DIR] [--pack-cache] \
-#        ARM_SPEC [ARM_SPEC ...]
+#        [--results DIR] ARM_SPEC [ARM_SPEC ...]
+#   --results DIR: where the arms' logs are kept and tarred from (default benchmarks/results/<UTC stamp>_ab)
 #   ARM_SPEC = name:gait[:KEY=VALUE[;KEY=VALUE...]]   (train.py --set overrides, ";"-separated; none = the defaults;
 #              the key num_envs=N sets that arm's worlds instead of --envs; resume=DIR branches the arm off a relay
 #              folder, e.g. resume=policies/push: its networks, normalisers, counters and stored --set list, no hand-over)
@@ -15,7 +16,7 @@
 set -uo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"; cd "$repo"
 minutes=5; envs=4096; seed=42; out="${OUT:-gpu_out}"; cache=.warp_cache; parts=.warp_cache_parts; pack_cache=0
-arms=()
+arms=(); stamp_dir="benchmarks/results/$(date -u +%Y%m%d_%H%M)_ab"
 while [ $# -gt 0 ]; do
   case "$1" in
     --minutes) minutes="$2"; shift 2 ;;
@@ -23,6 +24,7 @@ while [ $# -gt 0 ]; do
     --seed) seed="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --cache) cache="$2"; shift 2 ;;
+    --results) stamp_dir="$2"; shift 2 ;;
     --pack-cache) pack_cache=1; shift ;;
     -*) echo "gpu_ab.sh: unknown option '$1'" >&2; exit 2 ;;
     *) arms+=("$1"); shift ;;
@@ -33,7 +35,6 @@ done
 mkdir -p "$out" "$cache"
 cache="$(cd "$cache" && pwd)"
 export WARP_CACHE_PATH="$cache" PYTHONUNBUFFERED=1
-stamp_dir="benchmarks/results/$(date -u +%Y%m%d_%H%M)_ab"
 t_start=$(date +%s)
 stamp() { echo "[gpu_ab $(date -u +%H:%M:%S) +$(( $(date +%s) - t_start ))s] $*"; }
 if [ -d "$parts" ] && ls "$parts"/warp_cache.tgz.part* > /dev/null 2>&1; then

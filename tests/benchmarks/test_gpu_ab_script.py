@@ -1,0 +1,56 @@
+"""benchmarks/gpu_ab.sh turns each arm spec into the train.py command it runs (python3 replaced by a recorder)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def run_ab(tmp_path: Path, *arms: str) -> list[list[str]]:
+    """Run gpu_ab.sh with a ``python3`` on PATH that records its arguments; return the train.py calls."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    calls = tmp_path / "calls.txt"
+    recorder = bin_dir / "python3"
+    recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\n')
+    recorder.chmod(0o755)
+    env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path)}
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--minutes", "1", "--envs", "64",
+                             "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"),
+                             "--results", str(tmp_path / "results"), *arms],
+                            capture_output=True, text=True, env=env, timeout=60)
+    assert result.returncode == 0, result.stderr
+    rows = [line.split("\x1f")[:-1] for line in calls.read_text().splitlines() if line]
+    return [row for row in rows if row and row[0] == "train.py"]
+
+
+def flag(call: list[str], name: str) -> list[str]:
+    """Every value given to ``name`` in one call."""
+    return [call[i + 1] for i, arg in enumerate(call[:-1]) if arg == name]
+
+
+def test_arm_specs_become_train_arguments(tmp_path):
+    calls = run_ab(tmp_path, "plain:pump",
+                   "branch:push:resume=policies/push;env.reward_params.sigma_lin_vel=1.0;num_envs=128")
+    by_name = {flag(call, "--run-name")[0]: call for call in calls}
+    assert set(by_name) == {"plain", "branch"}
+    plain, branch = by_name["plain"], by_name["branch"]
+    assert flag(plain, "--gait") == ["pump"] and flag(plain, "--num-envs") == ["64"]
+    assert flag(plain, "--resume") == [] and flag(plain, "--set") == []
+    # resume= branches the arm off a relay folder; it is not a config override
+    assert flag(branch, "--resume") == ["policies/push"]
+    assert flag(branch, "--set") == ["env.reward_params.sigma_lin_vel=1.0"]
+    assert flag(branch, "--num-envs") == ["128"] and flag(branch, "--gait") == ["push"]
+    for arm in ("plain", "branch"):  # each arm's keep folder comes back as one tar
+        assert (tmp_path / "out" / f"ab_{arm}.tar").is_file()
+        assert (tmp_path / "results" / arm / "arm.txt").read_text().startswith(arm)
+
+
+def test_bad_arguments_are_refused(tmp_path):
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--bogus"], capture_output=True,
+                            text=True, env={"PATH": "/usr/bin:/bin", **{k: v for k, v in os.environ.items()
+                                                                       if k == "HOME"}}, timeout=30)
+    assert result.returncode == 2 and "unknown option '--bogus'" in result.stderr
