@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 from pathlib import Path
 
@@ -51,6 +50,5 @@ def test_arm_specs_become_train_arguments(tmp_path):
 
 def test_bad_arguments_are_refused(tmp_path):
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--bogus"], capture_output=True,
-                            text=True, env={"PATH": "/usr/bin:/bin", **{k: v for k, v in os.environ.items()
-                                                                       if k == "HOME"}}, timeout=30)
+                            text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}, timeout=30)
     assert result.returncode == 2 and "unknown option '--bogus'" in result.stderr
