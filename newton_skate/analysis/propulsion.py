@@ -10,7 +10,8 @@ runs of the same starts:
 
 Over ``seconds`` (or until a world falls) each world reports its heading-frame forward-speed change in both runs
 and the reference's own change over the same frames. The strokes' thrust is ``track - hold``; the windows that
-matter are those where the reference speeds up (``ref_gain > accelerating``). A reference whose strokes cannot
+matter are those where the reference speeds up (``ref_gain > ACCELERATING``). Holding a posture with yawed skates
+also scrubs, so ``track - hold`` is an upper bound on the thrust; a straight glide loses ~0.03 m/s² to the bearings. A reference whose strokes cannot
 produce its own acceleration gives the style reward (AMP) no propulsion to imitate: the policy has to find it
 from the task reward alone.
 """
@@ -62,13 +63,15 @@ def forward_speed_w(env) -> np.ndarray:
     return forward_speed(s.root_quat_w.numpy().astype(np.float64), s.root_lin_vel_w.numpy().astype(np.float64))
 
 
-def _run(gait: str, *, num_envs: int, seconds: float, seed: int, hold: bool):
+def _run(gait: str, *, num_envs: int, seconds: float, seed: int, hold: bool, motion_file: str | None):
     """One run of the probe: start frame [W], last frame of the start's segment [W], steps up [W], forward speed
     after k steps [W, steps + 1] (k = 0: at reset; frozen once a world fell), the reference's speed per frame [T],
     the control step [s]."""
     from newton_skate.tasks import GAITS
 
     cfg = GAITS[gait](evaluation=True)
+    if motion_file is not None:
+        cfg.amp.motion_file = motion_file
     env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=1.0, cfg=cfg, all_windows=True)
     motion = env.motion
     if abs(motion.fps * env.dt - 1.0) > 1e-6:
@@ -95,11 +98,13 @@ def _run(gait: str, *, num_envs: int, seconds: float, seed: int, hold: bool):
     return start.numpy(), last.numpy(), up, speed, frame_speed, dt
 
 
-def probe_propulsion(gait: str, *, num_envs: int = 32, seconds: float = 1.5, seed: int = 1) -> PropulsionProbe:
-    """Open-loop strokes against coasting from the same reference starts (module docstring)."""
-    start, last, up, tracked, frame_speed, dt = _run(gait, num_envs=num_envs, seconds=seconds, seed=seed,
-                                                     hold=False)
-    start_hold, _, up_hold, held, _, _ = _run(gait, num_envs=num_envs, seconds=seconds, seed=seed, hold=True)
+def probe_propulsion(gait: str, *, num_envs: int = 32, seconds: float = 1.5, seed: int = 1,
+                     motion_file: str | None = None) -> PropulsionProbe:
+    """Open-loop strokes against coasting from the same reference starts (module docstring); ``motion_file``: a
+    dataset other than the gait's own (e.g. a new reference before it is committed)."""
+    runs = [_run(gait, num_envs=num_envs, seconds=seconds, seed=seed, hold=hold, motion_file=motion_file)
+            for hold in (False, True)]
+    (start, last, up, tracked, frame_speed, dt), (start_hold, _, up_hold, held, _, _) = runs
     if not np.array_equal(start, start_hold) or not np.allclose(tracked[:, 0], held[:, 0], atol=1e-5):
         raise RuntimeError("the track and hold runs did not start from the same reference frames")
     # both runs compared over the same time: the whole probe, or until the first of the two falls
@@ -128,13 +133,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--num-envs", type=int, default=32)
     parser.add_argument("--seconds", type=float, default=1.5)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--motion-file", default=None, help="a dataset .npz other than the gait's own")
     args = parser.parse_args(argv)
     import warp as wp
 
     wp.config.quiet = True
     torch.set_num_threads(1)
     for gait in args.gait:
-        result = probe_propulsion(gait, num_envs=args.num_envs, seconds=args.seconds, seed=args.seed)
+        result = probe_propulsion(gait, num_envs=args.num_envs, seconds=args.seconds, seed=args.seed,
+                                  motion_file=args.motion_file)
         fields = asdict(result) | {"thrust_gain": result.thrust_gain}
         print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in fields.items()),
               flush=True)
