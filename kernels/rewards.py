@@ -55,6 +55,7 @@ class RewardParams:
     single_stance_max_time: float
     single_leg_ahead_max: float
     wheel_spin_speed: float
+    wheel_spin_over_grounded: float
     moving_command_threshold: float
 
 
@@ -288,12 +289,17 @@ def penalize_single_leg_ahead(x: RewardInputs, world: int) -> float:
 
 @wp.func
 def wheels_spinning_reward(x: RewardInputs, world: int) -> float:
-    """(1/8) sum_i c_i min(|omega_i| R / v_spin, 1), docs/rewards.md#wheels_spinning_reward."""
+    """(1/n) sum_i c_i min(|omega_i| R / v_spin, 1), n = 8 or the grounded wheels' count
+    (``wheel_spin_over_grounded``), docs/rewards.md#wheels_spinning_reward."""
     total = float(0.0)
+    grounded = float(0.0)
     for i in range(wp.static(NUM_WHEELS)):
         rim = wp.abs(x.frame.wheel_vel[world, i]) * x.constants.wheel_radius
-        total += wp.where(x.frame.wheel_contact[world, i] > 0.5, wp.min(rim / x.params.wheel_spin_speed, 1.0), 0.0)
-    return total / float(NUM_WHEELS)
+        down = wp.where(x.frame.wheel_contact[world, i] > 0.5, 1.0, 0.0)
+        total += down * wp.min(rim / x.params.wheel_spin_speed, 1.0)
+        grounded += down
+    count = wp.where(x.params.wheel_spin_over_grounded > 0.5, wp.max(grounded, 1.0), float(NUM_WHEELS))
+    return total / count
 
 
 @wp.func

@@ -11,9 +11,9 @@ runs of the same starts:
 Over ``seconds`` (or until a world falls) each world reports its heading-frame forward-speed change in both runs
 and the reference's own change over the same frames. The strokes' thrust is ``track - hold``; the windows that
 matter are those where the reference speeds up (``ref_gain > ACCELERATING``). Holding a posture with yawed skates
-also scrubs, so ``track - hold`` is an upper bound on the thrust; a straight glide loses ~0.03 m/s² to the bearings. A reference whose strokes cannot
-produce its own acceleration gives the style reward (AMP) no propulsion to imitate: the policy has to find it
-from the task reward alone.
+also scrubs, so ``track - hold`` is an upper bound on the thrust; a straight glide loses ~0.03 m/s² to the
+bearings. A reference whose strokes cannot produce its own acceleration gives the style reward (AMP) no
+propulsion to imitate: the policy has to find it from the task reward alone.
 """
 
 from __future__ import annotations

@@ -39,6 +39,9 @@ class RewardParamsCfg:
     """Fore-aft skate offset tolerated by penalize_single_leg_ahead [m]."""
     wheel_spin_speed: float = 0.5
     """Rim speed at which wheels_spinning_reward saturates [m/s]."""
+    wheel_spin_over_grounded: float = 0.0
+    """wheels_spinning_reward's mean: 0 over all 8 wheels (a lifted skate loses half the term), 1 over the grounded
+    wheels only (it asks grounded wheels to roll, whatever the stance; an A/B, docs/rewards.md)."""
     moving_command_threshold: float = 0.1
     """|v_x^cmd| above which the Push gait terms (stance, air time, switch) are active [m/s]."""
 

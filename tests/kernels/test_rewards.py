@@ -79,6 +79,7 @@ def reference_terms(a: dict, c: dict, p: dict, v_f: np.ndarray, w_f: np.ndarray,
     gate = (np.abs(cmd[:, 0]) > p["moving_command_threshold"]).astype(float)
     pitch = np.arctan2(g[:, 0], -g[:, 2])
     rim = np.abs(a["wheel_vel"]) * c["wheel_radius"]
+    spinning = (a["wheel_contact"] > 0.5) * np.minimum(rim / p["wheel_spin_speed"], 1.0)
     return {
         "survival": np.ones(q.shape[0]),
         "track_lin_vel_x_exp": phi_exp(v_f[:, 0] - cmd[:, 0], p["sigma_lin_vel"]),
@@ -100,7 +101,8 @@ def reference_terms(a: dict, c: dict, p: dict, v_f: np.ndarray, w_f: np.ndarray,
         "wheel_air_time_ratio": (a["wheel_contact"] <= 0.5).mean(axis=1),
         "support_leg_switch_reward": gate * s.switched,
         "penalize_single_leg_ahead": np.maximum(0.0, np.abs(d[:, 0]) - p["single_leg_ahead_max"]),
-        "wheels_spinning_reward": ((a["wheel_contact"] > 0.5) * np.minimum(rim / p["wheel_spin_speed"], 1.0)).mean(1),
+        "wheels_spinning_reward": spinning.sum(1) / (np.maximum((a["wheel_contact"] > 0.5).sum(1), 1)
+                                                     if p["wheel_spin_over_grounded"] > 0.5 else 8),
         "wheel_drive_torque_penalty": (s.torque**2).sum(axis=1),
         "track_lin_vel_y_l2": (v_f[:, 1] - cmd[:, 1]) ** 2,
         "track_ang_vel_z_l2": (w_f[:, 2] - cmd[:, 2]) ** 2,
@@ -150,12 +152,13 @@ def test_reward_state_sequence_and_reset(device, rng):
     assert events > 0  # the sequence exercised switches and touchdowns
 
 
-@pytest.mark.parametrize("gait", ["pump", "push"])
-def test_every_term_and_weighted_sum(device, rng, gait):
+@pytest.mark.parametrize(("gait", "spin_over_grounded"), [("pump", 0.0), ("push", 0.0), ("push", 1.0)])
+def test_every_term_and_weighted_sum(device, rng, gait, spin_over_grounded):
     num_worlds = 32
     terms = rewards.terms_of(GAITS[gait]().rewards)
     keys = rewards.term_keys(terms)
-    p = _params(feet_min_distance=0.1, feet_max_distance=0.2)  # random key points cross both thresholds
+    # random key points cross both thresholds
+    p = _params(feet_min_distance=0.1, feet_max_distance=0.2, wheel_spin_over_grounded=spin_over_grounded)
     c = constants_arrays(rng, num_worlds)
     constants = constants_from_arrays(c, device)
     state = reward_state.RewardState.allocate(num_worlds, device=device)
@@ -211,3 +214,27 @@ def test_weight_array_rejects_mismatched_fields(device):
 def test_reward_params_names_missing_fields():
     with pytest.raises(ValueError, match="sigma_lin_vel"):
         rewards.make_reward_params(**{k: 1.0 for k in rewards.REWARD_PARAM_FIELDS if k != "sigma_lin_vel"})
+
+
+@pytest.mark.parametrize(("spin_over_grounded", "want"), [(0.0, (1.0, 0.5, 0.0)), (1.0, (1.0, 1.0, 0.0))])
+def test_wheels_spinning_in_a_single_stance(device, rng, spin_over_grounded, want):
+    # worlds: both skates rolling at full rim speed, the left skate lifted, both lifted (no division by zero)
+    terms = (rewards.wheels_spinning_reward,)
+    a = random_frame_arrays(rng, 3)
+    a["wheel_vel"][:] = 100.0  # rim 3.2 m/s > v_spin
+    a["wheel_contact"][:] = np.array([[1.0] * 8, [0.0] * 4 + [1.0] * 4, [0.0] * 8], dtype=np.float32)
+    c = constants_arrays(rng, 3)
+    constants = constants_from_arrays(c, device)
+    state = reward_state.RewardState.allocate(3, device=device)
+    frame = frame_from_arrays(a, device)
+    reward_state.launch_update_reward_state(frame, constants, state, device=device)
+    filt = filters.VelocityFilterState.allocate(3, device=device)
+    p = _params(wheel_spin_over_grounded=spin_over_grounded)
+    x = rewards.make_reward_inputs(frame, constants, filt, state, rewards.make_reward_params(**p))
+    terms_out = wp.zeros((3, 1), dtype=float, device=device)
+    reward = wp.zeros(3, dtype=float, device=device)
+    weights = wp.array([1.0 / DT], dtype=float, device=device)  # the raw term
+    scales = wp.array([1.0], dtype=float, device=device)
+    rewards.launch_compute_rewards(rewards.make_rewards_kernel(terms), x, weights, scales, terms_out, reward,
+                                   device=device)
+    np.testing.assert_allclose(terms_out.numpy()[:, 0], want, atol=1e-6)
