@@ -7,8 +7,11 @@
 #   --results DIR: where the arms' logs are kept and tarred from (default benchmarks/results/<UTC stamp>_ab)
 #   ARM_SPEC = name:gait[:KEY=VALUE[;KEY=VALUE...]]   (train.py --set overrides, ";"-separated; none = the defaults;
 #              the key num_envs=N sets that arm's worlds instead of --envs; resume=DIR branches the arm off a relay
-#              folder, e.g. resume=policies/push: its networks, normalisers, counters and stored --set list, no hand-over)
-#   e.g.  push_sigma1:push:'resume=policies/push;env.reward_params.sigma_lin_vel=1.0'
+#              folder, e.g. resume=policies/push: its networks, normalisers, counters and stored --set list, no hand-over;
+#              handover=1 with resume=DIR: the arm trains a copy of DIR ($AB_RELAYS/<arm>, default /tmp/ab_relays)
+#              and hands over to it (the relay's evaluation from rest, progress row, state, ONNX), which comes back
+#              in the arm's tar as <arm>/relay/: a branch the relay can continue from if it wins)
+#   e.g.  push_sigma1:push:'resume=policies/push;handover=1;env.reward_params.sigma_lin_vel=1.0'
 #         pump_new:pump  'pump_old:pump:env.reset.speed_tolerance=0.05;ppo.learning_rate=1e-3'  pump_16k:pump:num_envs=16384
 #
 # Unpack here with: tar -xf <files_at>/ab_<arm>.tar  (writes benchmarks/results/<stamp>_ab/<arm>/...), then
@@ -32,6 +35,14 @@ while [ $# -gt 0 ]; do
 done
 [ ${#arms[@]} -gt 0 ] || { echo "gpu_ab.sh: give at least one arm name:gait[:KEY=VALUE,...]" >&2; exit 2; }
 [ ${#arms[@]} -le 7 ] || { echo "gpu_ab.sh: at most 7 arms (8 files come back, one per arm)" >&2; exit 2; }
+for spec in "${arms[@]}"; do
+  case ";${spec#*:*:};" in
+    *";handover=1;"*) case ";${spec#*:*:};" in *";resume="*) ;; *)
+      echo "gpu_ab.sh: arm '${spec%%:*}': handover=1 needs resume=DIR (a relay folder to branch off)" >&2; exit 2 ;;
+    esac ;;
+  esac
+done
+relays_root="${AB_RELAYS:-/tmp/ab_relays}"
 mkdir -p "$out" "$cache"
 cache="$(cd "$cache" && pwd)"
 export WARP_CACHE_PATH="$cache" PYTHONUNBUFFERED=1
@@ -44,27 +55,34 @@ python3 -c "import torch, warp, newton, rsl_rl; print('[gpu_ab] torch', torch.__
 torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'cpu')" || { stamp "install check failed"; exit 3; }
 
 run_arm() {
-  local spec="$1" name gait sets=() resume=() rundir arm_envs="$envs"
+  local spec="$1" name gait sets=() resume=() handover=() resume_dir="" branch=0 rundir arm_envs="$envs"
   name="${spec%%:*}"; local rest="${spec#*:}"; gait="${rest%%:*}"
   if [ "$rest" != "$gait" ]; then
     IFS=';' read -ra kvs <<< "${rest#*:}"
     for kv in "${kvs[@]}"; do
       case "$kv" in
         num_envs=*) arm_envs="${kv#num_envs=}" ;;
-        resume=*) resume=(--resume "${kv#resume=}") ;;
+        resume=*) resume_dir="${kv#resume=}"; resume=(--resume "$resume_dir") ;;
+        handover=1) branch=1 ;;
         *) sets+=(--set "$kv") ;;
       esac
     done
   fi
   rundir="/tmp/ab_runs/$gait/$name"
+  local relay_dir="$relays_root/$name"
+  if [ "$branch" = 1 ]; then  # a copy of the relay folder: the branch hands over to it, the relay stays as it is
+    rm -rf "$relay_dir"; mkdir -p "$relays_root"; cp -r "$resume_dir" "$relay_dir"
+    resume=(--resume "$relay_dir"); handover=(--handover "$relay_dir")
+  fi
   timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --gait "$gait" --num-envs "$arm_envs" --seed "$seed" \
     --max-iterations 1000000 --max-minutes "$minutes" --save-interval 1000000 --run-name "$name" \
-    --log-root /tmp/ab_runs --overwrite "${resume[@]}" "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
+    --log-root /tmp/ab_runs --overwrite "${resume[@]}" "${handover[@]}" "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
   local rc=$?
   local keep="$stamp_dir/$name"; mkdir -p "$keep"
   tail -n 80 "/tmp/ab_$name.log" > "$keep/train_tail.log"
   echo "$spec rc=$rc" > "$keep/arm.txt"
   for f in config.json iterations.jsonl relay_chunk.json; do [ -f "$rundir/$f" ] && cp "$rundir/$f" "$keep/"; done
+  [ "$branch" = 1 ] && { rm -rf "$keep/relay"; cp -r "$relay_dir" "$keep/relay"; }
   tar -cf "$out/ab_$name.tar.tmp" "$keep" && mv "$out/ab_$name.tar.tmp" "$out/ab_$name.tar"
   stamp "$name ($gait): rc $rc, $(wc -l < "$rundir/iterations.jsonl" 2>/dev/null || echo 0) iterations"
 }

@@ -9,14 +9,15 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def run_ab(tmp_path: Path, *arms: str) -> list[list[str]]:
-    """Run gpu_ab.sh with a ``python3`` on PATH that records its arguments; return the train.py calls."""
+    """Run gpu_ab.sh with a ``python3`` on PATH that records its arguments; return the train.py calls. Branch
+    relay folders (``handover=1``) go to ``tmp_path/relays``."""
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
     calls = tmp_path / "calls.txt"
     recorder = bin_dir / "python3"
     recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\n')
     recorder.chmod(0o755)
-    env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path)}
+    env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "AB_RELAYS": str(tmp_path / "relays")}
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--minutes", "1", "--envs", "64",
                              "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"),
                              "--results", str(tmp_path / "results"), *arms],
@@ -46,6 +47,29 @@ def test_arm_specs_become_train_arguments(tmp_path):
     for arm in ("plain", "branch"):  # each arm's keep folder comes back as one tar
         assert (tmp_path / "out" / f"ab_{arm}.tar").is_file()
         assert (tmp_path / "results" / arm / "arm.txt").read_text().startswith(arm)
+
+
+def test_a_handover_branch_trains_and_returns_a_copy_of_the_relay_folder(tmp_path):
+    source = tmp_path / "policies" / "push"
+    source.mkdir(parents=True)
+    (source / "progress.csv").write_text("hand_over\n6\n")
+    calls = run_ab(tmp_path, f"branch:push:resume={source};handover=1;env.reward_params.sigma_lin_vel=1.0")
+    (call,) = calls
+    copy = tmp_path / "relays" / "branch"
+    # it resumes from and hands over to the copy, never to the relay folder it branched off
+    assert flag(call, "--resume") == [str(copy)] and flag(call, "--handover") == [str(copy)]
+    assert (copy / "progress.csv").read_text() == "hand_over\n6\n"
+    assert flag(call, "--set") == ["env.reward_params.sigma_lin_vel=1.0"]
+    kept = tmp_path / "results" / "branch" / "relay" / "progress.csv"
+    assert kept.is_file()  # the branch's relay folder comes back in the arm's tar
+    assert (source / "progress.csv").read_text() == "hand_over\n6\n"
+
+
+def test_a_handover_without_a_relay_folder_is_refused(tmp_path):
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "lost:push:handover=1"],
+                            capture_output=True, text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+                            timeout=30)
+    assert result.returncode == 2 and "handover=1 needs resume=DIR" in result.stderr
 
 
 def test_bad_arguments_are_refused(tmp_path):
