@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import torch
 
-from newton_skate.analysis.start_probes import action_for_targets, make_probe_env
+from newton_skate.analysis.start_probes import action_for_targets, make_probe_env, reference_start_frames
 
 ACCELERATING = 0.1
 """[m/s] A window "speeds up" when its reference gains more than this over the probe."""
@@ -73,14 +73,7 @@ def _run(gait: str, *, num_envs: int, seconds: float, seed: int, hold: bool, mot
     if motion_file is not None:
         cfg.amp.motion_file = motion_file
     env = make_probe_env(gait, num_envs=num_envs, seed=seed, reference_fraction=1.0, cfg=cfg, all_windows=True)
-    motion = env.motion
-    if abs(motion.fps * env.dt - 1.0) > 1e-6:
-        raise ValueError(f"the propulsion probe needs one reference frame per control step, got {motion.fps} fps")
-    windows = torch.as_tensor(env._reference_window.numpy().astype(np.int64))
-    start = motion.window_end.cpu()[windows]
-    segments = motion.segment_ids.cpu()
-    joint_pos = motion.states["joint_pos"].cpu()
-    last = torch.tensor([int(torch.nonzero(segments == segments[f]).max()) for f in start.tolist()])
+    start, last, joint_pos = reference_start_frames(env)
     steps = int(round(seconds / env.dt))
     speed = np.zeros((num_envs, steps + 1))
     speed[:, 0] = forward_speed_w(env)
@@ -93,7 +86,7 @@ def _run(gait: str, *, num_envs: int, seconds: float, seed: int, hold: bool, mot
         up[ended] = k  # the step that ended the episode reset the world: its speed is the one before
         alive &= ~ended
         speed[:, k + 1] = np.where(alive, forward_speed_w(env), speed[:, k])
-    frame_speed, dt = motion.frame_forward_speed.cpu().numpy(), env.dt
+    frame_speed, dt = env.motion.frame_forward_speed.cpu().numpy(), env.dt
     env.close()
     return start.numpy(), last.numpy(), up, speed, frame_speed, dt
 

@@ -104,16 +104,22 @@ def probe_open_loop(gait: str, *, num_envs: int = 32, seconds: float = 3.0, seed
     return StartProbe(gait, "open_loop", num_envs, seconds, float(np.mean(up < seconds - 1e-6)), float(up.mean()))
 
 
-def _open_loop_seconds(env, seconds: float) -> np.ndarray:
-    """First-episode length [s] of each world of a freshly reset env tracking its reference start open loop."""
+def reference_start_frames(env) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """For a freshly reset env whose worlds all start from reference frames: each world's start frame [W], the last
+    frame of its segment [W], and the dataset's joint positions [T, 23], for open-loop feed-forward."""
     motion = env.motion
     if abs(motion.fps * env.dt - 1.0) > 1e-6:
         raise ValueError(f"open-loop probe needs one reference frame per control step, got {motion.fps} fps")
     windows = torch.as_tensor(env._reference_window.numpy().astype(np.int64))
     start = motion.window_end.cpu()[windows]
     segments = motion.segment_ids.cpu()
-    joint_pos = motion.states["joint_pos"].cpu()
     last = torch.tensor([int(torch.nonzero(segments == segments[f]).max()) for f in start.tolist()])
+    return start, last, motion.states["joint_pos"].cpu()
+
+
+def _open_loop_seconds(env, seconds: float) -> np.ndarray:
+    """First-episode length [s] of each world of a freshly reset env tracking its reference start open loop."""
+    start, last, joint_pos = reference_start_frames(env)
 
     def feed_forward(k: int) -> torch.Tensor:
         return action_for_targets(env, joint_pos[torch.minimum(start + k + 1, last)])

@@ -6,17 +6,8 @@ from __future__ import annotations
 import math
 
 import pytest
-import torch
 
 from newton_skate.analysis.propulsion import probe_propulsion
-
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
 
 
 @pytest.mark.slow

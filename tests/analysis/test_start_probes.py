@@ -17,14 +17,6 @@ from newton_skate.analysis.start_probes import (
 from newton_skate.tasks import GAITS
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("gait", ["pump", "push"])
 def test_zero_action_reference_starts_stand_for_two_seconds(gait):
