@@ -1,0 +1,144 @@
+"""Which motion does a discriminator prefer? ``python -m newton_skate.analysis.style --gait push --policies A B``.
+
+Each relay folder (or run checkpoint) holds a policy and the discriminator trained beside it. This probe rolls out
+every policy from rest at a fixed forward command (the default crouch: ``env.reset.reference_fraction = 0``, training
+physics) and scores the AMP windows of the second part of each rollout with every discriminator, as the style reward
+``r_amp = c_amp (1 + tanh(eta D))`` per step (0 to 4). It also scores reference windows, and reports each rollout's
+forward speed and the task reward per step, so that the style and task differences between two motions read side by
+side: after the paper's mixing (Push 0.45 / 0.55) a style difference counts 0.45 / 0.55 of a task difference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+
+@dataclass(frozen=True)
+class StyleScores:
+    """The probe's result: one row per policy, one column per discriminator."""
+
+    gait: str
+    names: tuple[str, ...]
+    """Short name of each policy / discriminator (its folder's name, or its parent's for ``policies/<gait>``)."""
+    style: np.ndarray
+    """Mean r_amp per step [policies, discriminators] over the scored steps."""
+    reference_style: np.ndarray
+    """Mean r_amp of reference windows under each discriminator [discriminators]."""
+    forward_speed: np.ndarray
+    """Mean heading-frame forward speed of each rollout over the scored steps [policies], m/s."""
+    task_reward: np.ndarray
+    """Mean task reward per step of each rollout over the scored steps (weights × dt, before the mixing) [policies]."""
+
+
+def _build(gait: str, path: Path, *, num_envs: int, seed: int, log_root: Path, index: int):
+    from newton_skate.training.train import build_run
+    from newton_skate.training.train_args import TrainArgs
+
+    # build_run writes a run folder (config.json); here it goes to a scratch folder removed after the probe
+    args = TrainArgs(gait=gait, num_envs=num_envs, device="cpu", seed=seed, resume=Path(path), max_iterations=1,
+                     run_name=f"policy_{index}", log_root=log_root, overwrite=True,
+                     overrides=("env.reset.reference_fraction=0.0",))
+    env, runner, *_ = build_run(args)
+    return env, runner
+
+
+def probe_style(gait: str, policies: list[str | Path], *, command: float = 0.5, seconds: float = 10.0,
+                num_envs: int = 32, seed: int = 0, names: list[str] | None = None) -> StyleScores:
+    """Roll out every policy of ``policies`` (relay folders or checkpoints of ``gait``) from rest at ``command`` m/s
+    for ``seconds``; score the last two thirds of each rollout with every policy's discriminator (module docstring)."""
+    if not policies:
+        raise ValueError("probe_style needs at least one policy (a relay folder or a checkpoint)")
+    scratch = Path(tempfile.mkdtemp(prefix="newton_skate_style_"))
+    try:
+        return _probe(gait, policies, command=command, seconds=seconds, num_envs=num_envs, seed=seed, names=names,
+                      scratch=scratch)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _probe(gait, policies, *, command, seconds, num_envs, seed, names, scratch) -> StyleScores:
+    from newton_skate.motion.dataset import forward_speed
+
+    runs = [_build(gait, Path(p), num_envs=num_envs, seed=seed, log_root=scratch, index=i)
+            for i, p in enumerate(policies)]
+    discriminators = [runner.alg.discriminator.eval() for _, runner in runs]
+    steps = max(int(round(seconds / runs[0][0].dt)), 3)
+    style = np.zeros((len(runs), len(runs)))
+    speed = np.zeros(len(runs))
+    task = np.zeros(len(runs))
+    for row, (env, runner) in enumerate(runs):
+        policy = runner.get_inference_policy(device="cpu")
+        env.set_command((command, 0.0, 0.0))
+        obs = env.reset()
+        scores, speeds, rewards = [[] for _ in discriminators], [], []
+        for k in range(steps):
+            with torch.inference_mode():
+                obs, reward, _, _ = env.step(policy(obs))
+            if k < steps // 3:  # the start from rest: the policy's motion, not its reset, is scored
+                continue
+            windows = obs["amp"].reshape(num_envs, -1).float()
+            for column, discriminator in enumerate(discriminators):
+                scores[column].append(discriminator.reward(windows).mean().item())
+            s = env.sim.buffers
+            speeds.append(float(forward_speed(s.root_quat_w.numpy().astype(np.float64),
+                                              s.root_lin_vel_w.numpy().astype(np.float64)).mean()))
+            rewards.append(float(reward.float().mean()))
+        style[row] = [np.mean(v) for v in scores]
+        speed[row], task[row] = np.mean(speeds), np.mean(rewards)
+    reference = runs[0][0].motion.sample_amp_windows(2048).float()
+    reference_style = np.array([d.reward(reference).mean().item() for d in discriminators])
+    for env, _ in runs:
+        env.close()
+    names = tuple(names) if names else tuple(_short_name(Path(p)) for p in policies)
+    return StyleScores(gait, names, style, reference_style, speed, task)
+
+
+def _short_name(path: Path) -> str:
+    path = path.resolve()
+    return path.parent.parent.parent.name if path.parent.name == "policies" else path.name
+
+
+def format_scores(result: StyleScores) -> str:
+    """A Markdown table: a row per policy (speed, task reward, r_amp under each discriminator), then the reference."""
+    head = "| policy | forward speed [m/s] | task reward per step | " + " | ".join(
+        f"r_amp under D of {n}" for n in result.names) + " |"
+    rule = "|---" * (3 + len(result.names)) + "|"
+    rows = [f"| {n} | {v:.3f} | {t:.4f} | " + " | ".join(f"{s:.3f}" for s in row) + " |"
+            for n, v, t, row in zip(result.names, result.forward_speed, result.task_reward, result.style, strict=True)]
+    rows.append("| reference windows | – | – | " + " | ".join(f"{s:.3f}" for s in result.reference_style) + " |")
+    return "\n".join([head, rule, *rows])
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print the table for the given policies."""
+    from newton_skate.tasks import GAITS
+
+    parser = argparse.ArgumentParser(prog="python -m newton_skate.analysis.style", description=__doc__.split("\n")[0])
+    parser.add_argument("--gait", choices=tuple(GAITS), required=True)
+    parser.add_argument("--policies", nargs="+", required=True, help="relay folders or checkpoints of --gait")
+    parser.add_argument("--names", nargs="+", default=None, help="a short name per policy (default: folder names)")
+    parser.add_argument("--command", type=float, default=0.5, help="forward command [m/s]")
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--num-envs", type=int, default=32)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.names is not None and len(args.names) != len(args.policies):
+        parser.error(f"--names gives {len(args.names)} names for {len(args.policies)} policies")
+    import warp as wp
+
+    wp.config.quiet = True
+    torch.set_num_threads(1)
+    result = probe_style(args.gait, args.policies, command=args.command, seconds=args.seconds,
+                         num_envs=args.num_envs, seed=args.seed, names=args.names)
+    print(format_scores(result), flush=True)
+
+
+if __name__ == "__main__":
+    main()
