@@ -11,13 +11,13 @@ side: after the paper's mixing (Push 0.45 / 0.55) a style difference counts 0.45
 from __future__ import annotations
 
 import argparse
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from newton_skate import REPO_ROOT
 
 
 @dataclass(frozen=True)
@@ -37,15 +37,27 @@ class StyleScores:
     """Mean task reward per step of each rollout over the scored steps (weights × dt, before the mixing) [policies]."""
 
 
-def _build(gait: str, path: Path, *, num_envs: int, seed: int, log_root: Path, index: int):
-    from newton_skate.training.train import build_run
-    from newton_skate.training.train_args import TrainArgs
+def _build(gait: str, path: Path, *, num_envs: int, seed: int):
+    """(env, runner) of ``path``'s policy and discriminator on a training-config env of ``gait`` whose worlds all
+    start from the default crouch (the gait's own config: a branch's stored ``--set`` overrides are not applied, so
+    the task reward is the default task's; the style scores do not depend on them)."""
+    from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
+    from newton_skate.checkpoints.runner import ResumableRunner
+    from newton_skate.cli import library_output_hidden
+    from newton_skate.env.contract import policy_contract
+    from newton_skate.env.skate_env import SkateEnv
+    from newton_skate.motion.dataset import MotionDataset
+    from newton_skate.tasks import GAITS
 
-    # build_run writes a run folder (config.json); here it goes to a scratch folder removed after the probe
-    args = TrainArgs(gait=gait, num_envs=num_envs, device="cpu", seed=seed, resume=Path(path), max_iterations=1,
-                     run_name=f"policy_{index}", log_root=log_root, overwrite=True,
-                     overrides=("env.reset.reference_fraction=0.0",))
-    env, runner, *_ = build_run(args)
+    cfg = GAITS[gait]()
+    cfg.reset.reference_fraction = 0.0
+    motion = MotionDataset(REPO_ROOT / cfg.amp.motion_file, device="cpu", seed=seed)
+    env = SkateEnv(cfg, num_envs=num_envs, device="cpu", seed=seed, motion=motion)
+    torch.manual_seed(seed)
+    with library_output_hidden():  # rsl-rl prints both networks when it builds them
+        runner = ResumableRunner(env, build_train_cfg(amp_runner_cfg(gait)), log_dir=None, device="cpu",
+                                 contract=policy_contract(env))
+    runner.load_checked(Path(path))
     return env, runner
 
 
@@ -55,19 +67,9 @@ def probe_style(gait: str, policies: list[str | Path], *, command: float = 0.5, 
     for ``seconds``; score the last two thirds of each rollout with every policy's discriminator (module docstring)."""
     if not policies:
         raise ValueError("probe_style needs at least one policy (a relay folder or a checkpoint)")
-    scratch = Path(tempfile.mkdtemp(prefix="newton_skate_style_"))
-    try:
-        return _probe(gait, policies, command=command, seconds=seconds, num_envs=num_envs, seed=seed, names=names,
-                      scratch=scratch)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
-
-
-def _probe(gait, policies, *, command, seconds, num_envs, seed, names, scratch) -> StyleScores:
     from newton_skate.motion.dataset import forward_speed
 
-    runs = [_build(gait, Path(p), num_envs=num_envs, seed=seed, log_root=scratch, index=i)
-            for i, p in enumerate(policies)]
+    runs = [_build(gait, Path(p), num_envs=num_envs, seed=seed) for p in policies]
     discriminators = [runner.alg.discriminator.eval() for _, runner in runs]
     steps = max(int(round(seconds / runs[0][0].dt)), 3)
     style = np.zeros((len(runs), len(runs)))

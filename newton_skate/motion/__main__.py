@@ -55,6 +55,9 @@ class BuildArgs:
     """Folder of the stats report."""
     rollout_steps: int = 150
     """Steps of the default-crouch rollout the stats compare against (0: skip that probe)."""
+    push_driven_speed: bool = False
+    """Push: each push carries the session's speed gain (``PushSessionParams.push_driven_speed``; docs/motion.md,
+    "Does a reference propel?"). Writes a variant: give --out."""
     settings: ProcessSettings = field(default_factory=ProcessSettings)
 
 
@@ -75,9 +78,20 @@ def run_build(args: BuildArgs) -> Path:
         check_input_file(source, flag="--source", suffixes=(".pkl", ".pickle", ".npz"))
     check_output_file(args.out, flag="--out", suffixes=(".npz",))
     _check_rollout(args.rollout_steps, 16)
+    overrides = {}
+    if args.push_driven_speed:
+        from newton_skate.cli import CliError
+        from newton_skate.tasks import push_glide
+
+        if args.gait != push_glide.NAME or args.source:
+            raise CliError("--push-driven-speed applies to the synthesized Push sessions only "
+                           "(--gait push, no --source)")
+        if args.out is None:
+            raise CliError("--push-driven-speed writes a variant dataset: give --out (the committed one stays)")
+        overrides["push_driven_speed"] = True
     path, _, text = build_dataset(args.gait, source=args.source or None, with_synth=args.with_synth, out=args.out,
                                   settings=args.settings, drop_joints=args.drop_joints,
-                                  fill_missing=args.fill_missing)
+                                  fill_missing=args.fill_missing, session_overrides=overrides or None)
     print(text)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
     if args.stats and (args.out is None or args.stats_dir is not None):

@@ -10,6 +10,7 @@ two clips.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,11 +92,21 @@ def session_params(gait: str) -> list[PumpSessionParams | PushSessionParams]:
     return _recipe(gait).sessions()
 
 
-def synthesized_clips(gait: str) -> list[MotionClip]:
-    """Synthesize the sessions of the committed dataset of ``gait`` (Push: each also mirrored left/right)."""
+def synthesized_clips(gait: str, session_overrides: dict | None = None) -> list[MotionClip]:
+    """Synthesize the sessions of the committed dataset of ``gait`` (Push: each also mirrored left/right), with
+    ``session_overrides`` (field → value of the gait's session parameters, e.g. ``{"push_driven_speed": True}``)
+    applied to every session."""
     recipe = _recipe(gait)
+    sessions = recipe.sessions()
+    if session_overrides:
+        known = {f.name for f in dataclasses.fields(sessions[0])}
+        unknown = sorted(set(session_overrides) - known)
+        if unknown:
+            raise ValueError(f"{gait} sessions have no parameter(s) {unknown}; "
+                             f"{type(sessions[0]).__name__} has {sorted(known)}")
+        sessions = [dataclasses.replace(params, **session_overrides) for params in sessions]
     clips = []
-    for params in recipe.sessions():
+    for params in sessions:
         plateaus = ", ".join(f"{v:g}/{h:g}s" for v, h in params.profile.plateaus)
         clip = recipe.synthesize(params)
         clip.source = f"synth:{gait}-session(seed={params.variation.seed}, accel={params.profile.accel:g}, {plateaus})"
@@ -126,16 +137,18 @@ def build_dataset(
     settings: ProcessSettings | None = None,
     drop_joints: tuple[str, ...] = (),
     fill_missing: tuple[str, ...] = (),
+    session_overrides: dict | None = None,
 ) -> tuple[Path, dict, str]:
     """Build one gait's dataset from GMR file(s) ``source``, the synthesizer, or both (``with_synth``).
 
     Every clip goes through the same ``process_clip`` and keeps its own segments; ``drop_joints`` /
-    ``fill_missing`` are passed to ``load_motion`` for every source. Return (path, report, text).
+    ``fill_missing`` are passed to ``load_motion`` for every source; ``session_overrides`` to
+    ``synthesized_clips``. Return (path, report, text).
     """
     sources = [] if source is None else [source] if isinstance(source, str | Path) else list(source)
     clips = [load_motion(s, drop_joints=drop_joints, fill_missing=fill_missing) for s in sources]
     if not sources or with_synth:
-        clips = synthesized_clips(gait) + clips
+        clips = synthesized_clips(gait, session_overrides) + clips
     processed = [process_clip(clip, settings) for clip in clips]
     motion = concatenate_motions([m for m, _ in processed])
     report = {"gait": gait, "clips": [r for _, r in processed], "frames": int(len(motion.root_pos)),

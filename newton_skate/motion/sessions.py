@@ -221,6 +221,13 @@ class PushSessionParams:
     """(speed, antiphase shoulder-pitch swing amplitude [rad])."""
     first_side: int = 0
     """Which skate glides first (0 left, 1 right); the right pushes first when 0."""
+    push_driven_speed: bool = False
+    """True: the speed gains of the profile (and the glide's ``glide_decel``) come during the pushes: the root speeds
+    up while a skate pushes and coasts down between pushes, averaging the profile over each cycle. False: the
+    profile's smooth speed, whatever the strokes (the committed dataset; docs/motion.md, "Does a reference propel?")."""
+    glide_decel: float = 0.03
+    """[m/s²] With ``push_driven_speed``: the deceleration of a glide between pushes (the bearings' drag, measured
+    on the simulated skater), times the activity."""
 
 
 def _swing_path(p0: np.ndarray, p1: np.ndarray, m0: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -308,6 +315,31 @@ def _push_foot(p: PushSessionParams, cycles: np.ndarray, v: np.ndarray, sign: fl
     return np.concatenate([pos, (foot_z + z)[:, None]], axis=-1), yaw
 
 
+def _push_driven_speed(v: np.ndarray, cycles: np.ndarray, first_offset: float, activity: np.ndarray,
+                       p: PushSessionParams, dt: float) -> np.ndarray:
+    """The profile's speed ``v`` [T] re-timed half-cycle by half-cycle (one push each): from the push's start to the
+    next one's, the speed goes from the profile's value to the profile's value, but gains all of it, plus the
+    glide's loss, while the skate pushes (a sin² bump over the push phase), and loses ``glide_decel`` × activity
+    throughout. So the speed matches the profile at every push start and never drifts. Never below zero."""
+    half = 2.0 * (cycles + first_offset)  # a push starts at every integer: left at τ = 0.5, right at τ = 0
+    index = np.floor(half).astype(int)
+    frac = half - index
+    bump = np.where(frac < p.push_fraction, np.sin(np.pi * np.clip(frac / p.push_fraction, 0.0, 1.0)) ** 2, 0.0)
+    drag = p.glide_decel * activity
+    out = v.copy()
+    starts = np.flatnonzero(np.diff(np.concatenate([[index[0] - 1], index])))
+    ends = np.concatenate([starts[1:], [len(v) - 1]])  # each half-cycle runs to the next push's first frame
+    for first, last in zip(starts, ends, strict=True):
+        if last <= first:
+            continue
+        rows = slice(first, last + 1)
+        weight = np.concatenate([[0.0], np.cumsum(bump[first:last])])
+        weight = weight / weight[-1] if weight[-1] > 1e-9 else np.linspace(0.0, 1.0, last - first + 1)
+        lost = np.concatenate([[0.0], np.cumsum(drag[first:last] * dt)])
+        out[rows] = v[first] + (v[last] - v[first] + lost[-1]) * weight - lost
+    return np.maximum(out, 0.0)
+
+
 def synthesize_push_session(params: PushSessionParams, *, skate: SkateParams | None = None) -> MotionClip:
     """Synthesize Push Glide along ``params.profile`` with seeded variation (module docstring)."""
     p, var = params, params.variation
@@ -316,13 +348,16 @@ def synthesize_push_session(params: PushSessionParams, *, skate: SkateParams | N
     dt = 1.0 / p.fps
     time = np.arange(int(round(p.profile.duration * p.fps)) + 1) * dt
     v = p.profile.speed(time)
-    path_x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
     noise = lambda sigma, spacing=var.spacing: smooth_noise(rng, time, spacing, sigma)  # noqa: E731
     cycles = np.cumsum(1.0 / lookup(v, p.period_table) * (1.0 + noise(var.period)) * dt) + 0.25
     activity = smoothstep(v / p.activity_speed)
-    foot_z = skate.wheel_radius - skate.axle_z
     # Left glides while its cycle is in [0, 0.5); the right foot runs half a cycle later.
     offsets = (0.0, 0.5) if p.first_side == 0 else (0.5, 0.0)
+    if p.push_driven_speed:
+        v = _push_driven_speed(v, cycles, offsets[0], activity, p, dt)
+        activity = smoothstep(v / p.activity_speed)
+    path_x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
+    foot_z = skate.wheel_radius - skate.axle_z
     feet, yaws = [], []
     for sign, offset in zip((1.0, -1.0), offsets, strict=True):
         pos, yaw = _push_foot(p, cycles + offset, v, sign, rng, var, p.fps, foot_z)

@@ -37,3 +37,23 @@ def test_stats_and_build_reject_a_rollout_too_short_for_a_window(tmp_path):
     with pytest.raises(CliError, match="--rollout-steps must be 0 or more than 5"):
         run_build(BuildArgs(gait="pump", out=tmp_path / "p.npz", rollout_steps=-1))
     assert not (tmp_path / "p.npz").exists()
+
+
+def test_push_driven_speed_is_a_push_variant_written_elsewhere(tmp_path):
+    import pytest
+
+    from newton_skate.cli import CliError
+
+    with pytest.raises(CliError, match="synthesized Push sessions only"):
+        run_build(BuildArgs(gait="pump", out=tmp_path / "p.npz", push_driven_speed=True))
+    with pytest.raises(CliError, match="give --out"):
+        run_build(BuildArgs(gait="push", push_driven_speed=True))
+
+
+def test_an_unknown_session_parameter_is_named():
+    import pytest
+
+    from newton_skate.motion.build import synthesized_clips
+
+    with pytest.raises(ValueError, match=r"no parameter\(s\) \['push_speed'\]"):
+        synthesized_clips("push", {"push_speed": True})

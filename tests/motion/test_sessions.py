@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 from newton_skate.motion.kinematics import forward_kinematics
-from newton_skate.motion.profile import SpeedProfile, Variation
+from newton_skate.motion.profile import SpeedProfile, Variation, lookup, smoothstep
 from newton_skate.motion.sessions import (
     PumpSessionParams,
     PushSessionParams,
+    _push_driven_speed,
     mirror_clip,
     synthesize_pump_session,
     synthesize_push_session,
@@ -127,3 +128,26 @@ def test_mirror_reflects_the_whole_body(push):
         other = link.replace("left", "#").replace("right", "left").replace("#", "right")
         np.testing.assert_allclose(mirrored_state.link(other)[0], state.link(link)[0] * flip, atol=1e-9)
     np.testing.assert_allclose(mirror_clip(mirrored).joint_pos, clip.joint_pos, atol=1e-12)
+
+
+def test_push_driven_speed_gains_speed_only_while_pushing_and_keeps_the_profile_at_every_push():
+    # a session that speeds up from rest to 1 m/s and stops: the re-timed speed meets the profile at each push's
+    # start, rises only in the push phases, coasts between them, and is never negative
+    p = PushSessionParams(profile=SpeedProfile(plateaus=((0.0, 1.0), (1.0, 3.0), (0.0, 1.0)), accel=0.5),
+                          push_driven_speed=True)
+    dt = 1.0 / p.fps
+    time = np.arange(int(round(p.profile.duration * p.fps)) + 1) * dt
+    v = p.profile.speed(time)
+    cycles = np.cumsum(1.0 / lookup(v, p.period_table) * dt) + 0.25
+    driven = _push_driven_speed(v, cycles, 0.0, smoothstep(v / p.activity_speed), p, dt)
+    half = 2.0 * cycles
+    push_starts = np.flatnonzero(np.diff(np.floor(half))) + 1
+    np.testing.assert_allclose(driven[push_starts], np.maximum(v[push_starts], 0.0), atol=1e-9)
+    frac = half - np.floor(half)
+    rate = np.gradient(driven, dt)
+    gliding = (frac > p.push_fraction + 0.02) & (v > p.activity_speed)  # full activity, between pushes
+    assert gliding.any() and np.all(rate[gliding] <= -p.glide_decel + 1e-6)
+    accelerating = np.gradient(v, dt) > 0.1
+    assert rate[accelerating].max() > 2.0 * np.gradient(v, dt).max()  # the gain is concentrated in the pushes
+    assert driven.min() >= 0.0 and abs(driven[-1]) < 1e-9
+    assert np.max(np.abs(driven - v)) > 0.05  # it is a re-timing, not the profile itself
