@@ -148,7 +148,7 @@ def build_dataset(
     sources = [] if source is None else [source] if isinstance(source, str | Path) else list(source)
     clips = [load_motion(s, drop_joints=drop_joints, fill_missing=fill_missing) for s in sources]
     if not sources or with_synth:
-        clips = synthesized_clips(gait, session_overrides) + clips
+        clips = synthesized_clips(gait, session_overrides=session_overrides) + clips
     processed = [process_clip(clip, settings) for clip in clips]
     motion = concatenate_motions([m for m, _ in processed])
     report = {"gait": gait, "clips": [r for _, r in processed], "frames": int(len(motion.root_pos)),

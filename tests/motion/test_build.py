@@ -42,7 +42,8 @@ def test_gmr_clip_mixes_with_synthesized_sessions(tmp_path, monkeypatch):
     from newton_skate.motion.sessions import PumpSessionParams, synthesize_pump_session
 
     session = synthesize_pump_session(PumpSessionParams(profile=SpeedProfile(plateaus=((0.0, 0.5), (0.3, 0.5)))))
-    monkeypatch.setattr(build, "synthesized_clips", lambda gait: [session])  # one short session, not the full set
+    monkeypatch.setattr(build, "synthesized_clips",
+                        lambda gait, session_overrides=None: [session])  # one short session, not the full set
     retargeted = synthesize_pump_glide(PumpGlideParams(duration=1.0, speed=0.6, period=1.3))
     retargeted.root_pos[:, 2] += 0.072  # GMR puts the soles on the floor; processing lowers it onto the wheels
     pkl = write_gmr_pickle(retargeted, tmp_path / "retargeted.pkl")
