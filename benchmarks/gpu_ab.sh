@@ -36,11 +36,10 @@ done
 [ ${#arms[@]} -gt 0 ] || { echo "gpu_ab.sh: give at least one arm name:gait[:KEY=VALUE,...]" >&2; exit 2; }
 [ ${#arms[@]} -le 7 ] || { echo "gpu_ab.sh: at most 7 arms (8 files come back, one per arm)" >&2; exit 2; }
 for spec in "${arms[@]}"; do
-  case ";${spec#*:*:};" in
-    *";handover=1;"*) case ";${spec#*:*:};" in *";resume="*) ;; *)
-      echo "gpu_ab.sh: arm '${spec%%:*}': handover=1 needs resume=DIR (a relay folder to branch off)" >&2; exit 2 ;;
-    esac ;;
-  esac
+  keys=";${spec#*:*:};"
+  if [[ $keys == *";handover=1;"* && $keys != *";resume="* ]]; then
+    echo "gpu_ab.sh: arm '${spec%%:*}': handover=1 needs resume=DIR (a relay folder to branch off)" >&2; exit 2
+  fi
 done
 relays_root="${AB_RELAYS:-/tmp/ab_relays}"
 mkdir -p "$out" "$cache"

@@ -26,7 +26,7 @@ class StyleScores:
 
     gait: str
     names: tuple[str, ...]
-    """Short name of each policy / discriminator (its folder's name, or its parent's for ``policies/<gait>``)."""
+    """Name of each policy / discriminator (``names``, else the path as given)."""
     style: np.ndarray
     """Mean r_amp per step [policies, discriminators] over the scored steps."""
     reference_style: np.ndarray
@@ -67,7 +67,7 @@ def probe_style(gait: str, policies: list[str | Path], *, command: float = 0.5, 
     for ``seconds``; score the last two thirds of each rollout with every policy's discriminator (module docstring)."""
     if not policies:
         raise ValueError("probe_style needs at least one policy (a relay folder or a checkpoint)")
-    from newton_skate.motion.dataset import forward_speed
+    from newton_skate.analysis.propulsion import forward_speed_w
 
     runs = [_build(gait, Path(p), num_envs=num_envs, seed=seed) for p in policies]
     discriminators = [runner.alg.discriminator.eval() for _, runner in runs]
@@ -88,9 +88,7 @@ def probe_style(gait: str, policies: list[str | Path], *, command: float = 0.5, 
             windows = obs["amp"].reshape(num_envs, -1).float()
             for column, discriminator in enumerate(discriminators):
                 scores[column].append(discriminator.reward(windows).mean().item())
-            s = env.sim.buffers
-            speeds.append(float(forward_speed(s.root_quat_w.numpy().astype(np.float64),
-                                              s.root_lin_vel_w.numpy().astype(np.float64)).mean()))
+            speeds.append(float(forward_speed_w(env).mean()))
             rewards.append(float(reward.float().mean()))
         style[row] = [np.mean(v) for v in scores]
         speed[row], task[row] = np.mean(speeds), np.mean(rewards)
@@ -98,13 +96,8 @@ def probe_style(gait: str, policies: list[str | Path], *, command: float = 0.5, 
     reference_style = np.array([d.reward(reference).mean().item() for d in discriminators])
     for env, _ in runs:
         env.close()
-    names = tuple(names) if names else tuple(_short_name(Path(p)) for p in policies)
+    names = tuple(names) if names else tuple(str(p) for p in policies)
     return StyleScores(gait, names, style, reference_style, speed, task)
-
-
-def _short_name(path: Path) -> str:
-    path = path.resolve()
-    return path.parent.parent.parent.name if path.parent.name == "policies" else path.name
 
 
 def format_scores(result: StyleScores) -> str:
@@ -125,7 +118,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m newton_skate.analysis.style", description=__doc__.split("\n")[0])
     parser.add_argument("--gait", choices=tuple(GAITS), required=True)
     parser.add_argument("--policies", nargs="+", required=True, help="relay folders or checkpoints of --gait")
-    parser.add_argument("--names", nargs="+", default=None, help="a short name per policy (default: folder names)")
+    parser.add_argument("--names", nargs="+", default=None,
+                        help="a short name per policy (default: the paths as given)")
     parser.add_argument("--command", type=float, default=0.5, help="forward command [m/s]")
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--num-envs", type=int, default=32)
