@@ -383,8 +383,9 @@ def make_rewards_kernel(terms):
     return compute_rewards_kernel
 
 
-def reward_weights_array(weights: object, terms, device: wp.context.Devicelike = None) -> wp.array:
-    """Build the ``[n_terms]`` weight array from a config object whose attribute names are the keys.
+def reward_weights_array(weights: object, terms, device: wp.context.Devicelike = None, factor: float = 1.0) -> wp.array:
+    """Build the ``[n_terms]`` weight array from a config object whose attribute names are the keys, each weight
+    times ``factor`` (``SkateTaskCfg.reward_weight_factor``: 1 for weights per second, 1/dt for weights per step).
 
     Raises:
         ValueError: the config's fields differ from the term keys (a missing or an extra key).
@@ -393,7 +394,9 @@ def reward_weights_array(weights: object, terms, device: wp.context.Devicelike =
     fields = tuple(getattr(weights, "__dataclass_fields__", {}) or vars(weights))
     if tuple(fields) != keys:
         raise ValueError(f"reward weights fields {list(fields)} do not match the term keys {list(keys)} (in order)")
-    return wp.array([float(getattr(weights, k)) for k in keys], dtype=float, device=device)
+    if not (factor > 0.0 and factor < float("inf")):
+        raise ValueError(f"reward weight factor must be finite and > 0, got {factor}")
+    return wp.array([float(getattr(weights, k)) * factor for k in keys], dtype=float, device=device)
 
 
 def launch_compute_rewards(

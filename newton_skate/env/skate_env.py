@@ -190,7 +190,10 @@ class SkateEnv(VecEnv):
             self.reward_state,
             rewards.make_reward_params(**dataclasses.asdict(cfg.reward_params)),
         )
-        self.reward_weights = rewards.reward_weights_array(cfg.rewards, self.terms, device=dev)
+        self.reward_weight_factor = cfg.reward_weight_factor(self.dt)
+        self.reward_weights = rewards.reward_weights_array(
+            cfg.rewards, self.terms, device=dev, factor=self.reward_weight_factor
+        )
         self.curriculum_scales = wp.ones(len(self.term_keys), dtype=float, device=dev)
         self.curriculum = curriculum.CurriculumSchedule.build(cfg.curricula, self.term_keys, device=dev)
         t = cfg.terminations
@@ -273,7 +276,7 @@ class SkateEnv(VecEnv):
         self._start_class = wp.zeros(self.num_envs, dtype=wp.int32, device=dev)
         """Per world: did its episode start at rest (``Motion/rest_start_*``; ``motion_log.START_*``)."""
         self._track_term = self.term_keys.index("track_lin_vel_x_exp")
-        self._track_weight = float(self.cfg.rewards.track_lin_vel_x_exp)
+        self._track_weight = float(self.cfg.rewards.track_lin_vel_x_exp) * self.reward_weight_factor
         if self._track_weight == 0.0:
             raise ValueError("the motion log (kernels/motion_log.py) needs a nonzero track_lin_vel_x_exp weight")
         self._log_values_t = wp.to_torch(self._log_values)

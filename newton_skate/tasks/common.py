@@ -271,6 +271,20 @@ class SkateTaskCfg:
     """Clip the task reward of each step at zero (legged_gym's ``only_positive_rewards``): with the paper's weights
     the penalties under exploration noise outweigh survival and tracking, and a policy whose living steps cost
     would learn to end episodes early (docs/rewards.md, "A surviving step always pays")."""
+    reward_weight_unit: Literal["second", "step"] = "second"
+    """How the paper's weights are read. ``"second"``: per second, each term × control_dt per step (Isaac Lab and
+    legged_gym; task reward per step ≤ 0.6 against the per-step style reward's 0–4). ``"step"``: per step,
+    r_task = Σ w φ as the paper writes it (what AMP_for_hardware's T1 config gets by dividing its weights by dt), so
+    the paper's 0.40/0.60 and 0.45/0.55 mixes weigh task and style on one footing (docs/rewards.md, "Which unit the
+    weights are in")."""
+
+    def reward_weight_factor(self, control_dt: float) -> float:
+        """Factor on every weight that makes the reward kernel's ``dt · w`` read the weights in ``reward_weight_unit``."""
+        if self.reward_weight_unit == "second":
+            return 1.0
+        if self.reward_weight_unit == "step":
+            return 1.0 / control_dt
+        raise ValueError(f"reward_weight_unit must be 'second' or 'step', got {self.reward_weight_unit!r}")
 
 
 def make_evaluation(cfg: SkateTaskCfg) -> None:
