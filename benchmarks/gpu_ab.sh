@@ -10,7 +10,9 @@
 #              folder, e.g. resume=policies/push: its networks, normalisers, counters and stored --set list, no hand-over;
 #              handover=1 with resume=DIR: the arm trains a copy of DIR ($AB_RELAYS/<arm>, default /tmp/ab_relays)
 #              and hands over to it (the relay's evaluation from rest, progress row, state, ONNX), which comes back
-#              in the arm's tar as <arm>/relay/: a branch the relay can continue from if it wins)
+#              in the arm's tar as <arm>/relay/: a branch the relay can continue from if it wins);
+#              handover=new, without resume=: a fresh arm that hands over to a new, empty $AB_RELAYS/<arm> (a new
+#              relay that comes back the same way, so a fresh arm that wins can be continued)
 #   e.g.  push_sigma1:push:'resume=policies/push;handover=1;env.reward_params.sigma_lin_vel=1.0'
 #         pump_new:pump  'pump_old:pump:env.reset.speed_tolerance=0.05;ppo.learning_rate=1e-3'  pump_16k:pump:num_envs=16384
 #
@@ -37,6 +39,9 @@ done
 [ ${#arms[@]} -le 7 ] || { echo "gpu_ab.sh: at most 7 arms (8 files come back, one per arm)" >&2; exit 2; }
 for spec in "${arms[@]}"; do
   keys=";${spec#*:*:};"
+  if [[ $keys == *";handover=new;"* && $keys == *";resume="* ]]; then
+    echo "gpu_ab.sh: arm '${spec%%:*}': handover=new starts a new relay; with resume=DIR use handover=1" >&2; exit 2
+  fi
   if [[ $keys == *";handover=1;"* && $keys != *";resume="* ]]; then
     echo "gpu_ab.sh: arm '${spec%%:*}': handover=1 needs resume=DIR (a relay folder to branch off)" >&2; exit 2
   fi
@@ -63,6 +68,7 @@ run_arm() {
         num_envs=*) arm_envs="${kv#num_envs=}" ;;
         resume=*) resume_dir="${kv#resume=}"; resume=(--resume "$resume_dir") ;;
         handover=1) branch=1 ;;
+        handover=new) branch=2 ;;
         *) sets+=(--set "$kv") ;;
       esac
     done
@@ -72,6 +78,8 @@ run_arm() {
   if [ "$branch" = 1 ]; then  # a copy of the relay folder: the branch hands over to it, the relay stays as it is
     rm -rf "$relay_dir"; mkdir -p "$relays_root"; cp -r "$resume_dir" "$relay_dir"
     resume=(--resume "$relay_dir"); handover=(--handover "$relay_dir")
+  elif [ "$branch" = 2 ]; then  # a fresh arm starts a new relay in an empty folder
+    rm -rf "$relay_dir"; mkdir -p "$relay_dir"; handover=(--handover "$relay_dir")
   fi
   timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --gait "$gait" --num-envs "$arm_envs" --seed "$seed" \
     --max-iterations 1000000 --max-minutes "$minutes" --save-interval 1000000 --run-name "$name" \
@@ -81,7 +89,7 @@ run_arm() {
   tail -n 80 "/tmp/ab_$name.log" > "$keep/train_tail.log"
   echo "$spec rc=$rc" > "$keep/arm.txt"
   for f in config.json iterations.jsonl relay_chunk.json; do [ -f "$rundir/$f" ] && cp "$rundir/$f" "$keep/"; done
-  [ "$branch" = 1 ] && { rm -rf "$keep/relay"; cp -r "$relay_dir" "$keep/relay"; }
+  [ "$branch" != 0 ] && { rm -rf "$keep/relay"; cp -r "$relay_dir" "$keep/relay"; }
   tar -cf "$out/ab_$name.tar.tmp" "$keep" && mv "$out/ab_$name.tar.tmp" "$out/ab_$name.tar"
   stamp "$name ($gait): rc $rc, $(wc -l < "$rundir/iterations.jsonl" 2>/dev/null || echo 0) iterations"
 }

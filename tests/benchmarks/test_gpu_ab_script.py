@@ -65,6 +65,24 @@ def test_a_handover_branch_trains_and_returns_a_copy_of_the_relay_folder(tmp_pat
     assert (source / "progress.csv").read_text() == "hand_over\n6\n"
 
 
+def test_a_fresh_arm_with_handover_new_starts_a_relay_in_an_empty_folder(tmp_path):
+    stale = tmp_path / "relays" / "fresh"
+    stale.mkdir(parents=True)
+    (stale / "state.pt").write_text("an older arm's state")
+    (call,) = run_ab(tmp_path, "fresh:push:handover=new;env.reward_weight_unit=step")
+    assert flag(call, "--resume") == [] and flag(call, "--handover") == [str(stale)]
+    assert flag(call, "--set") == ["env.reward_weight_unit=step"]
+    assert not (stale / "state.pt").exists()  # a new relay: nothing of an older arm is handed over to
+    assert (tmp_path / "results" / "fresh" / "relay").is_dir()
+
+
+def test_handover_new_with_a_relay_folder_is_refused(tmp_path):
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "x:push:resume=policies/push;handover=new"],
+                            capture_output=True, text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+                            timeout=30)
+    assert result.returncode == 2 and "handover=new starts a new relay" in result.stderr
+
+
 def test_a_handover_without_a_relay_folder_is_refused(tmp_path):
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "lost:push:handover=1"],
                             capture_output=True, text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
@@ -76,3 +94,14 @@ def test_bad_arguments_are_refused(tmp_path):
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--bogus"], capture_output=True,
                             text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}, timeout=30)
     assert result.returncode == 2 and "unknown option '--bogus'" in result.stderr
+
+
+def test_gpu_ab_relay_counts_arms_against_the_files_that_come_back(tmp_path):
+    def run(*args):
+        return subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab_relay.sh"), *args], capture_output=True,
+                              text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}, timeout=30)
+
+    both = run("a:pump", "b:pump", "c:pump", "d:pump", "e:pump")  # 2 gaits x 2 files + 5 arms > 8
+    assert both.returncode == 2 and "at most 4 arms beside the relay of 2 gait(s)" in both.stderr
+    pump_only = run("--relay", "pump", *[f"a{i}:push" for i in range(7)])
+    assert pump_only.returncode == 2 and "at most 6 arms beside the relay of 1 gait(s)" in pump_only.stderr
