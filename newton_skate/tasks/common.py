@@ -279,7 +279,7 @@ class SkateTaskCfg:
     weights are in")."""
 
     def reward_weight_factor(self, control_dt: float) -> float:
-        """Factor on every weight that makes the reward kernel's ``dt · w`` read the weights in ``reward_weight_unit``."""
+        """Factor on every weight so that the reward kernel's ``dt · w`` reads them in ``reward_weight_unit``."""
         if self.reward_weight_unit == "second":
             return 1.0
         if self.reward_weight_unit == "step":

@@ -77,9 +77,9 @@ def test_a_fresh_arm_with_handover_new_starts_a_relay_in_an_empty_folder(tmp_pat
 
 
 def test_handover_new_with_a_relay_folder_is_refused(tmp_path):
-    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "x:push:resume=policies/push;handover=new"],
-                            capture_output=True, text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
-                            timeout=30)
+    arm = "x:push:resume=policies/push;handover=new"
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), arm], capture_output=True, text=True,
+                            env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}, timeout=30)
     assert result.returncode == 2 and "handover=new starts a new relay" in result.stderr
 
 
