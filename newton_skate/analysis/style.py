@@ -35,6 +35,10 @@ class StyleScores:
     """Mean heading-frame forward speed of each rollout over the scored steps [policies], m/s."""
     task_reward: np.ndarray
     """Mean task reward per step of each rollout over the scored steps (weights × dt, before the mixing) [policies]."""
+    term_keys: tuple[str, ...] = ()
+    """The gait's task reward keys, the columns of ``task_terms``."""
+    task_terms: np.ndarray | None = None
+    """Mean weighted value per step of each task term (before the clip) [policies, terms]: which terms pay a motion."""
 
 
 def _build(gait: str, path: Path, *, num_envs: int, seed: int):
@@ -75,11 +79,13 @@ def probe_style(gait: str, policies: list[str | Path], *, command: float = 0.5, 
     style = np.zeros((len(runs), len(runs)))
     speed = np.zeros(len(runs))
     task = np.zeros(len(runs))
+    keys = tuple(runs[0][0].term_keys)
+    terms = np.zeros((len(runs), len(keys)))
     for row, (env, runner) in enumerate(runs):
         policy = runner.get_inference_policy(device="cpu")
         env.set_command((command, 0.0, 0.0))
         obs = env.reset()
-        scores, speeds, rewards = [[] for _ in discriminators], [], []
+        scores, speeds, rewards, term_rows = [[] for _ in discriminators], [], [], []
         for k in range(steps):
             with torch.inference_mode():
                 obs, reward, _, _ = env.step(policy(obs))
@@ -90,14 +96,16 @@ def probe_style(gait: str, policies: list[str | Path], *, command: float = 0.5, 
                 scores[column].append(discriminator.reward(windows).mean().item())
             speeds.append(float(forward_speed_w(env).mean()))
             rewards.append(float(reward.float().mean()))
+            term_rows.append(env.buf.terms_out_t.mean(dim=0).cpu().numpy().copy())
         style[row] = [np.mean(v) for v in scores]
         speed[row], task[row] = np.mean(speeds), np.mean(rewards)
+        terms[row] = np.mean(term_rows, axis=0)
     reference = runs[0][0].motion.sample_amp_windows(2048).float()
     reference_style = np.array([d.reward(reference).mean().item() for d in discriminators])
     for env, _ in runs:
         env.close()
     names = tuple(names) if names else tuple(str(p) for p in policies)
-    return StyleScores(gait, names, style, reference_style, speed, task)
+    return StyleScores(gait, names, style, reference_style, speed, task, keys, terms)
 
 
 def format_scores(result: StyleScores) -> str:
@@ -108,6 +116,18 @@ def format_scores(result: StyleScores) -> str:
     rows = [f"| {n} | {v:.3f} | {t:.4f} | " + " | ".join(f"{s:.3f}" for s in row) + " |"
             for n, v, t, row in zip(result.names, result.forward_speed, result.task_reward, result.style, strict=True)]
     rows.append("| reference windows | – | – | " + " | ".join(f"{s:.3f}" for s in result.reference_style) + " |")
+    return "\n".join([head, rule, *rows])
+
+
+def format_terms(result: StyleScores, min_abs: float = 1e-4) -> str:
+    """A Markdown table of the task terms per step, a column per policy; terms below ``min_abs`` in every policy are
+    left out."""
+    if result.task_terms is None:
+        raise ValueError("these scores carry no per-term task rewards")
+    head = "| task term per step | " + " | ".join(result.names) + " |"
+    rule = "|---" * (1 + len(result.names)) + "|"
+    rows = [f"| {key} | " + " | ".join(f"{v:+.4f}" for v in result.task_terms[:, k]) + " |"
+            for k, key in enumerate(result.term_keys) if np.abs(result.task_terms[:, k]).max() >= min_abs]
     return "\n".join([head, rule, *rows])
 
 
@@ -124,6 +144,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--num-envs", type=int, default=32)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--terms", action="store_true", help="also print each task term's value per step")
     args = parser.parse_args(argv)
     if args.names is not None and len(args.names) != len(args.policies):
         parser.error(f"--names gives {len(args.names)} names for {len(args.policies)} policies")
@@ -134,6 +155,8 @@ def main(argv: list[str] | None = None) -> None:
     result = probe_style(args.gait, args.policies, command=args.command, seconds=args.seconds,
                          num_envs=args.num_envs, seed=args.seed, names=args.names)
     print(format_scores(result), flush=True)
+    if args.terms:
+        print("\n" + format_terms(result), flush=True)
 
 
 if __name__ == "__main__":

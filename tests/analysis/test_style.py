@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from newton_skate import REPO_ROOT
-from newton_skate.analysis.style import format_scores, probe_style
+from newton_skate.analysis.style import format_scores, format_terms, probe_style
 
 PUMP = REPO_ROOT / "policies" / "pump"
 
@@ -24,6 +24,11 @@ def test_the_reference_scores_above_the_policy_and_the_table_has_a_row_per_polic
     assert np.all(result.reference_style > result.style[0])
     table = format_scores(result)
     assert table.count("\n") == 4 and "| reference windows |" in table
+    # the terms add up to the task reward before the clip; survival pays every living step
+    assert result.term_keys[0] == "survival" and result.task_terms.shape == (2, len(result.term_keys))
+    assert result.task_terms[0, 0] > 0.0
+    np.testing.assert_allclose(result.task_terms.sum(axis=1), result.task_reward, atol=0.02)
+    assert "| survival |" in format_terms(result)
 
 
 def test_a_missing_policy_is_named(tmp_path: Path):
