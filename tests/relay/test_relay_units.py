@@ -149,19 +149,24 @@ def test_show_prints_a_short_table_and_json_for_scripts(capsys):
     """`relay show`: a few lines and one row per hand-over for a person; --json one strict JSON document."""
     import json
 
-    folder = Path(__file__).resolve().parents[2] / "policies_stale" / "push"  # a fixed record: 3 hand-overs
+    folder = Path(__file__).resolve().parents[2] / "policies" / "pump"  # the shipped relay (several hand-overs)
     rows = list(csv.DictReader((folder / "progress.csv").open()))
+    assert len(rows) >= 2
+    last_iteration, last_steps = int(rows[-1]["iterations"]), int(rows[-1]["total_env_steps"])
     assert relay_main(["show", str(folder)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].startswith(f"{folder}: push relay ") and "423" in lines[1]
+    assert lines[0].startswith(f"{folder}: pump relay ") and f"iteration {last_iteration}," in lines[1]
     header = next(i for i, line in enumerate(lines) if line.startswith("#  date (UTC)"))
-    assert "survival (0.10/0.30/0.50)" in lines[header] and "e_v m/s" in lines[header]
+    assert "completion (0.10/0.30/0.50)" in lines[header] and "e_v m/s" in lines[header]  # Pump: completion
     table = lines[header + 1:header + 1 + len(rows)]
     assert [line.split()[0] for line in table] == [row["hand_over"] for row in rows]
-    assert "41.6M" in table[-1]  # env steps in millions
+    assert f"{last_steps / 1e6:.1f}M" in table[-1]  # env steps in millions
     assert max(len(line) for line in lines) <= 120 and "," not in "".join(table)  # no CSV rows
     assert relay_main(["show", str(folder), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)  # strict: NaN cells are null
-    assert summary["state"]["gait"] == "push" and summary["state"]["iteration"] == 423
+    assert summary["state"]["gait"] == "pump" and summary["state"]["iteration"] == last_iteration
     assert len(summary["progress"]) == len(rows) and set(summary["progress"][0]) == set(rows[0])
     assert summary["progress"][-1]["total_env_steps"] == int(rows[-1]["total_env_steps"])
+    push = folder.parent / "push"  # Push's protocol reads survival, not completion
+    assert relay_main(["show", str(push)]) == 0
+    assert "survival (0.10/0.30/0.50)" in capsys.readouterr().out
