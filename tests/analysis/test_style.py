@@ -39,3 +39,17 @@ def test_a_missing_policy_is_named(tmp_path: Path):
 def test_no_policy_is_refused():
     with pytest.raises(ValueError, match="at least one policy"):
         probe_style("pump", [])
+
+
+@pytest.mark.slow
+def test_the_command_prints_its_tables_without_warps_start_up_and_module_lines():
+    import subprocess
+    import sys
+
+    result = subprocess.run([sys.executable, "-m", "newton_skate.analysis.style", "--gait", "pump", "--policies",
+                             str(PUMP), "--seconds", "0.1", "--num-envs", "1", "--terms"],
+                            capture_output=True, text=True, timeout=600, cwd=REPO_ROOT)
+    assert result.returncode == 0, result.stderr[-2000:]
+    output = result.stdout + result.stderr
+    assert "| reference windows |" in result.stdout and "| survival |" in result.stdout
+    assert "Module " not in output and "initialized" not in output, output[:500]
