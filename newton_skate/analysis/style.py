@@ -35,9 +35,9 @@ class StyleScores:
     """Mean heading-frame forward speed of each rollout over the scored steps [policies], m/s."""
     task_reward: np.ndarray
     """Mean task reward per step of each rollout over the scored steps (weights × dt, before the mixing) [policies]."""
-    term_keys: tuple[str, ...] = ()
+    term_keys: tuple[str, ...]
     """The gait's task reward keys, the columns of ``task_terms``."""
-    task_terms: np.ndarray | None = None
+    task_terms: np.ndarray
     """Mean weighted value per step of each task term (before the clip) [policies, terms]: which terms pay a motion."""
 
 
@@ -122,8 +122,6 @@ def format_scores(result: StyleScores) -> str:
 def format_terms(result: StyleScores, min_abs: float = 1e-4) -> str:
     """A Markdown table of the task terms per step, a column per policy; terms below ``min_abs`` in every policy are
     left out."""
-    if result.task_terms is None:
-        raise ValueError("these scores carry no per-term task rewards")
     head = "| task term per step | " + " | ".join(result.names) + " |"
     rule = "|---" * (1 + len(result.names)) + "|"
     rows = [f"| {key} | " + " | ".join(f"{v:+.4f}" for v in result.task_terms[:, k]) + " |"
