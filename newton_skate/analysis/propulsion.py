@@ -128,9 +128,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--motion-file", default=None, help="a dataset .npz other than the gait's own")
     args = parser.parse_args(argv)
-    from newton_skate.cli import configure_output
-
-    configure_output(verbose=False)  # Warp 1.19 logs its banner and module loads at INFO; wp.config.quiet is gone
     torch.set_num_threads(1)
     for gait in args.gait:
         result = probe_propulsion(gait, num_envs=args.num_envs, seconds=args.seconds, seed=args.seed,
@@ -141,4 +138,6 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from newton_skate.cli import run_main
+
+    run_main(main)  # quiet Warp start-up (Warp 1.19 logs its module loads at INFO), one-line errors

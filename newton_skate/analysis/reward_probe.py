@@ -116,4 +116,6 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from newton_skate.cli import run_main
+
+    run_main(main)  # quiet Warp start-up (Warp 1.19 logs its module loads at INFO), one-line errors

@@ -243,9 +243,6 @@ def main(argv: list[str] | None = None) -> None:
                              "datasets (~5 min per 512 worlds on one CPU core)")
     parser.add_argument("--passes", type=int, default=2, help="--mark-start-windows: passes of --num-envs starts")
     args = parser.parse_args(argv)
-    from newton_skate.cli import configure_output
-
-    configure_output(verbose=False)  # Warp 1.19 logs its banner and module loads at INFO; wp.config.quiet is gone
     torch.set_num_threads(1)
     if args.mark_start_windows:
         for gait in args.gait:
@@ -266,4 +263,6 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from newton_skate.cli import run_main
+
+    run_main(main)  # quiet Warp start-up (Warp 1.19 logs its module loads at INFO), one-line errors

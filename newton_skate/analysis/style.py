@@ -146,9 +146,6 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.names is not None and len(args.names) != len(args.policies):
         parser.error(f"--names gives {len(args.names)} names for {len(args.policies)} policies")
-    from newton_skate.cli import configure_output
-
-    configure_output(verbose=False)  # Warp 1.19 logs its banner and module loads at INFO; wp.config.quiet is gone
     torch.set_num_threads(1)
     result = probe_style(args.gait, args.policies, command=args.command, seconds=args.seconds,
                          num_envs=args.num_envs, seed=args.seed, names=args.names)
@@ -158,4 +155,6 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from newton_skate.cli import run_main
+
+    run_main(main)  # quiet Warp start-up (Warp 1.19 logs its module loads at INFO), one-line errors
