@@ -53,6 +53,7 @@ from tensordict import TensorDict
 from newton_skate.amp.discriminator import Discriminator
 from newton_skate.amp.replay_buffer import AMPReplayBuffer
 from newton_skate.amp.runner_cfg import DiscriminatorTrainingCfg
+from newton_skate.amp.value_refit import ValueRefit, refit_value_output
 
 ITERATION_STATISTICS = {
     "AMP/style_reward_per_step": "mean r_amp per env step (unweighted; 0 for dropped windows)",
@@ -138,6 +139,10 @@ class AMPPPO(PPO):
         self.motion_reference: AMPReference | None = None
         self.iteration_statistics: dict[str, float] = {}
         """The last ``update()``'s :data:`ITERATION_STATISTICS` values."""
+        self.value_refit_pending = False
+        """Refit the critic to the next rollout's returns (set by train.py on a resume that changes the reward)."""
+        self.last_value_refit: ValueRefit | None = None
+        """The refit done in the last ``compute_returns``, until the runner logs it."""
         # Rollout sums on the device (one host read per update), allocated here so that in-place accumulation
         # under inference mode is legal: r_amp, r_task, unclipped r_task, dropped windows, kept windows
         self._rollout_sums = torch.zeros(5, dtype=torch.float64, device=self.device)
@@ -221,6 +226,18 @@ class AMPPPO(PPO):
             windows = windows.clone()
             windows[env_ids.to(self.device)] = extras["terminal_amp_obs"].to(self.device, windows.dtype)
         return windows
+
+    def compute_returns(self, obs: TensorDict) -> None:
+        """PPO's returns and advantages; when :attr:`value_refit_pending` (a resume that changed the reward), first
+        refit the critic's output layer to this rollout's returns (``amp/value_refit.py``, kept in
+        :attr:`last_value_refit`)."""
+        if not self.value_refit_pending:
+            super().compute_returns(obs)
+            return
+        self.value_refit_pending = False
+        reduce = torch.distributed.all_reduce if self.is_multi_gpu else None
+        self.last_value_refit = refit_value_output(self.critic, self.storage, lambda: PPO.compute_returns(self, obs),
+                                                   reduce=reduce)
 
     def update(self) -> dict[str, float]:
         """Update the AMP normalizer and the discriminator, then run PPO; return the losses.

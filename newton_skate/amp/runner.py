@@ -11,6 +11,7 @@ the floors above it (``newton_skate/checkpoints/runner.py``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -207,6 +208,11 @@ class SkateRunner(OnPolicyRunner):
                    "learning_rate": float(learning_rate), "action_std": float(action_std.mean().item()),
                    "sim_step_counter": self.sim_step_counter}
         summary["losses"] = {k: float(v) for k, v in loss_dict.items()}
+        refit = getattr(self.alg, "last_value_refit", None)
+        if refit is not None:  # logged once, with the iteration whose returns it was fitted to
+            self.alg.last_value_refit = None
+            summary["value_refit"] = dataclasses.asdict(refit)
+            print(f"[newton-skate] {refit.summary()}", flush=True)
         if len(logger.lenbuffer) > 0:
             summary["mean_episode_length_steps"] = float(np.mean(logger.lenbuffer))
             summary["mean_episode_return"] = float(np.mean(logger.rewbuffer))

@@ -229,6 +229,10 @@ class AMPRunnerCfg:
     normalizers: KL 2-15, and the mean action jumps 0.6-1.3 sigma when they are first fitted."""
     obs_normalization: bool = True
     """Empirical observation normalization in actor and critic (folded into the ONNX export)."""
+    refit_value_on_resume: bool = True
+    """On a resume whose ``env.`` overrides differ from those the state was trained with (a changed reward, e.g.
+    ``env.reward_weight_unit=step``), refit the critic's output layer to the first rollout's returns before its first
+    update (``amp/value_refit.py``); a resume with the stored overrides (a relay chunk) is not refit."""
     policy_obs_groups: tuple[str, ...] = ("policy",)
     """Env observation groups fed to the actor."""
     critic_obs_groups: tuple[str, ...] = ("critic",)

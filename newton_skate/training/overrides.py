@@ -78,6 +78,13 @@ def merge_overrides(stored: list[str] | tuple[str, ...], given: list[str] | tupl
     return list(merged.values())
 
 
+def changed_env_overrides(stored: list[str] | tuple[str, ...], merged: list[str] | tuple[str, ...]) -> list[str]:
+    """The ``env.`` overrides of ``merged`` (a resumed run's list) that ``stored`` (its state's) does not hold with the
+    same value: what the resume changes in the task, its rewards included."""
+    before = {o.key: o.text() for o in map(parse_override, stored)}
+    return [o.text() for o in map(parse_override, merged) if o.tree == "env" and before.get(o.key) != o.text()]
+
+
 def apply_overrides(root: Any, overrides: list[Override], *, tree: str) -> Any:
     """Set each override of ``tree`` on the dataclass ``root`` in place (validating by re-running the owner's
     ``__post_init__``); return ``root``."""

@@ -154,12 +154,13 @@ def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--
 def build_run(args: TrainArgs):
     """Create (env, runner, dataset, log_dir) for ``args``; every input is validated with a clear message."""
     from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
+    from newton_skate.checkpoints.files import stored_overrides
     from newton_skate.checkpoints.runner import ResumableRunner
     from newton_skate.env.contract import policy_contract
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset
     from newton_skate.tasks import GAITS
-    from newton_skate.training.overrides import apply_overrides, parse_override
+    from newton_skate.training.overrides import apply_overrides, changed_env_overrides, parse_override
 
     if getattr(args, CHECKED, None) is None:  # built from code (tests, benchmarks), not through train.py's main
         check_train_args(args)
@@ -223,6 +224,12 @@ def build_run(args: TrainArgs):
     runner.alg.set_motion_reference(dataset)
     if args.resume is not None:
         runner.load_checked(args.resume)
+        changed = changed_env_overrides(stored_overrides(args.resume), args.overrides)
+        if changed and learner.refit_value_on_resume:
+            runner.alg.value_refit_pending = True
+            if rank == 0:
+                print(f"[newton-skate] the resume changes {', '.join(changed)}: the critic is refit to the first "
+                      "rollout's returns (refit_value_on_resume)", flush=True)
     return env, runner, contract, log_dir, learner
 
 
