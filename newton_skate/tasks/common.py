@@ -278,12 +278,21 @@ class SkateTaskCfg:
     the paper's 0.40/0.60 and 0.45/0.55 mixes weigh task and style on one footing (docs/rewards.md, "Which unit the
     weights are in")."""
 
+    task_reward_gain: float = 1.0
+    """One more factor on every task weight, after the unit: a balance between the two readings, which the GPU A/B of
+    2026-12-24 found both one-sided (per second the style outbids the task ~10×, per step the task outbids it ~100×;
+    docs/rewards.md). E.g. ``reward_weight_unit=second`` with ``task_reward_gain=7`` (≈ √50) puts task and style per
+    step on one order at the start of a run. Our knob, not the paper's; 1 leaves the unit's reading as it is."""
+
     def reward_weight_factor(self, control_dt: float) -> float:
-        """Factor on every weight so that the reward kernel's ``dt · w`` reads them in ``reward_weight_unit``."""
+        """Factor on every weight so that the reward kernel's ``dt · w`` reads them in ``reward_weight_unit``, times
+        ``task_reward_gain``."""
+        if not (math.isfinite(self.task_reward_gain) and self.task_reward_gain > 0.0):
+            raise ValueError(f"task_reward_gain must be finite and > 0, got {self.task_reward_gain}")
         if self.reward_weight_unit == "second":
-            return 1.0
+            return self.task_reward_gain
         if self.reward_weight_unit == "step":
-            return 1.0 / control_dt
+            return self.task_reward_gain / control_dt
         raise ValueError(f"reward_weight_unit must be 'second' or 'step', got {self.reward_weight_unit!r}")
 
 

@@ -10,9 +10,10 @@ from newton_skate.kernels.motion_log import MOTION_LOG_KEYS
 from newton_skate.tasks import GAITS
 
 
-def _rollout(unit: str, steps: int = 6):
+def _rollout(unit: str, steps: int = 6, gain: float = 1.0):
     cfg = GAITS["push"](evaluation=True)
     cfg.reward_weight_unit = unit
+    cfg.task_reward_gain = gain
     env = SkateEnv(cfg, num_envs=2, device="cpu", seed=3)
     env.set_command((0.3, 0.0, 0.0))
     zeros = torch.zeros(2, env.num_actions)
@@ -41,3 +42,19 @@ def test_an_unknown_weight_unit_is_named():
     cfg.reward_weight_unit = "minute"
     with pytest.raises(ValueError, match="reward_weight_unit.*'minute'"):
         SkateEnv(cfg, num_envs=1, device="cpu")
+
+
+def test_a_task_reward_gain_scales_every_term_on_top_of_the_unit():
+    per_second, log_s, _ = _rollout("second")
+    gained, log_g, _ = _rollout("second", gain=7.0)
+    torch.testing.assert_close(gained, 7.0 * per_second, rtol=1e-4, atol=1e-6)
+    for a, b in zip(log_s, log_g, strict=True):
+        assert a["Motion/move_tracking"] == pytest.approx(b["Motion/move_tracking"], rel=1e-4, abs=1e-6)
+
+
+@pytest.mark.parametrize("gain", [0.0, -1.0, float("nan"), float("inf")])
+def test_a_gain_that_is_not_finite_and_positive_is_named(gain):
+    cfg = GAITS["push"]()
+    cfg.task_reward_gain = gain
+    with pytest.raises(ValueError, match="task_reward_gain must be finite and > 0"):
+        cfg.reward_weight_factor(0.02)
