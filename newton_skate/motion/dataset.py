@@ -142,6 +142,8 @@ class MotionDataset:
             """Windows a reference-state start may use (those the physics pass found trackable), or None: all."""
         if self.joint_names != t1.JOINT_NAMES:
             raise ValueError(f"{path}: joint order {self.joint_names} differs from T1_serial; rebuild the dataset")
+        self._reference_windows: torch.Tensor | None = None
+        """Window indices the discriminator's reference draws from (``restrict_reference``), None: all."""
         # on the training device: drawing indices must not copy host memory (a hidden sync) every env step
         self._generator = torch.Generator(device=self.device)
         if seed is not None:
@@ -162,9 +164,26 @@ class MotionDataset:
     def _indices(self, n: int) -> torch.Tensor:
         return torch.randint(0, self.num_windows, (n,), generator=self._generator, device=self.device)
 
+    def restrict_reference(self, min_forward_speed: float | None) -> int:
+        """Let ``sample_amp_windows`` (the discriminator's reference) draw only windows whose newest frame moves
+        forward at ``min_forward_speed`` [m/s] or faster (None: every window again); ``sample_states`` keeps every
+        window. Return the number of reference windows."""
+        if min_forward_speed is None:
+            self._reference_windows = None
+            return self.num_windows
+        kept = torch.nonzero(self.window_forward_speed >= float(min_forward_speed)).flatten()
+        if kept.numel() == 0:
+            raise ValueError(f"no reference window of {self.source or 'the dataset'} moves at >= {min_forward_speed} "
+                             f"m/s (fastest {float(self.window_forward_speed.max()):.3f} m/s)")
+        self._reference_windows = kept
+        return int(kept.numel())
+
     def sample_amp_windows(self, n: int) -> torch.Tensor:
-        """Return ``n`` random reference windows, shape [n, 300]."""
-        return self.amp_windows[self._indices(n)]
+        """Return ``n`` random reference windows, shape [n, 300] (only those ``restrict_reference`` kept)."""
+        if self._reference_windows is None:
+            return self.amp_windows[self._indices(n)]
+        pick = torch.randint(0, self._reference_windows.numel(), (n,), generator=self._generator, device=self.device)
+        return self.amp_windows[self._reference_windows[pick]]
 
     def sample_states(self, n: int) -> dict[str, torch.Tensor]:
         """Return ``n`` random reference states for reference-state initialisation.

@@ -247,6 +247,15 @@ class AmpConstantsCfg:
     """Discriminator gradient-penalty weight."""
     motion_file: str = "data/motions/pump_glide.npz"
     """Reference motion dataset (newton_skate/motion)."""
+    reference_min_speed: float | None = None
+    """If set [m/s]: the discriminator's reference windows are only those whose newest frame moves forward at least
+    this fast (``MotionDataset.restrict_reference``); starts still draw from every window. Our knob, not the
+    paper's: 26 % of the Push reference's frames stand, so a standing policy looks like the reference
+    (docs/rewards.md, "What the A/B said"). None: every window."""
+
+    def __post_init__(self) -> None:
+        if self.reference_min_speed is not None and not math.isfinite(self.reference_min_speed):
+            raise ValueError(f"amp.reference_min_speed must be finite or none, got {self.reference_min_speed}")
 
 
 @dataclass(kw_only=True)

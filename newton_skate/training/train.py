@@ -176,6 +176,11 @@ def build_run(args: TrainArgs):
     env_cfg = apply_overrides(GAITS[args.gait](), overrides, tree="env")
     motion_path = args.motion_file or (REPO_ROOT / env_cfg.amp.motion_file)
     dataset = MotionDataset(motion_path, device=device, seed=args.seed + rank)
+    if env_cfg.amp.reference_min_speed is not None:
+        kept = dataset.restrict_reference(env_cfg.amp.reference_min_speed)
+        if rank == 0:
+            print(f"[newton-skate] discriminator reference: {kept} of {dataset.num_windows} windows move at >= "
+                  f"{env_cfg.amp.reference_min_speed} m/s (amp.reference_min_speed)", flush=True)
 
     learner = amp_runner_cfg(env_cfg)  # AMP constants from the gait config's amp block
     learner.seed = args.seed + rank

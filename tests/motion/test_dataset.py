@@ -174,3 +174,31 @@ def test_push_dataset_ships_left_right_mirrored_sessions():
         a, b = segments == g, segments == g + 1
         np.testing.assert_allclose(root_pos[b] * [1, -1, 1], root_pos[a], atol=1e-5)
         np.testing.assert_allclose(joint_pos[b, right_roll], -joint_pos[a, left_roll], atol=1e-5)
+
+
+def test_a_restricted_reference_draws_only_moving_windows_and_starts_keep_every_window():
+    dataset = MotionDataset(default_dataset_path("push"), seed=0)
+    kept = dataset.restrict_reference(0.1)
+    moving = dataset.window_forward_speed >= 0.1
+    assert kept == int(moving.sum()) and 0 < kept < dataset.num_windows  # 26 % of its frames stand
+    allowed = dataset.amp_windows[moving]
+    sampled = dataset.sample_amp_windows(64)
+    match = (sampled[:, None, :] == allowed[None, :, :]).all(dim=-1).any(dim=1)
+    assert bool(match.all())
+    starts = dataset.window_forward_speed[dataset.window_end.new_tensor(
+        [int(torch.nonzero(dataset.window_end == f).flatten()[0]) for f in dataset.sample_states(256)["frame_index"]])]
+    assert bool((starts < 0.1).any())  # reference-state starts still stand at times
+    assert dataset.restrict_reference(None) == dataset.num_windows
+
+
+def test_a_reference_speed_no_window_reaches_is_named():
+    dataset = MotionDataset(default_dataset_path("push"))
+    with pytest.raises(ValueError, match=r"no reference window .* moves at >= 5.0 m/s \(fastest 2\.0"):
+        dataset.restrict_reference(5.0)
+
+
+def test_a_reference_speed_that_is_not_finite_is_refused_by_the_config():
+    from newton_skate.tasks.common import AmpConstantsCfg
+
+    with pytest.raises(ValueError, match="amp.reference_min_speed must be finite"):
+        AmpConstantsCfg(reference_min_speed=float("nan"))
