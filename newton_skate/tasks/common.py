@@ -290,8 +290,9 @@ class SkateTaskCfg:
     task_reward_gain: float = 1.0
     """One more factor on every task weight, after the unit: a balance between the two readings, which the GPU A/B of
     2026-12-24 found both one-sided (per second the style outbids the task ~10×, per step the task outbids it ~100×;
-    docs/rewards.md). E.g. ``reward_weight_unit=second`` with ``task_reward_gain=7`` (≈ √50) puts task and style per
-    step on one order at the start of a run. Our knob, not the paper's; 1 leaves the unit's reading as it is."""
+    docs/rewards.md). E.g. ``reward_weight_unit=second`` with ``task_reward_gain=20``: inside the break-even range
+    9–29 that the style probe measured against the Push discriminators. Our knob, not the paper's; 1 leaves the
+    unit's reading as it is."""
 
     def reward_weight_factor(self, control_dt: float) -> float:
         """Factor on every weight so that the reward kernel's ``dt · w`` reads them in ``reward_weight_unit``, times
