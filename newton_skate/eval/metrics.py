@@ -13,6 +13,8 @@ Choices where the paper is silent:
   ``sqrt(2) * std`` (exact for a sinusoid sampled over whole periods); NaN when fewer than two crossings.
 - The filtered forward speed is the paper's ``v^f <- 0.9 v^f + 0.1 v^yaw``, started at the first raw sample
   (the env's reset convention, kernels/filters.py).
+- Speed trend = least-squares slope of a trial's filtered forward speed over the statistics window [m/s²]: ~0 for a
+  gait that holds its speed, about minus the glide loss for one that pushed once and coasts.
 """
 
 from __future__ import annotations
@@ -98,6 +100,22 @@ def masked_rms(values: np.ndarray, mask: np.ndarray) -> float:
     """Root mean square of ``values`` where ``mask``; NaN when the mask is empty."""
     mask = np.asarray(mask, dtype=bool)
     return float(np.sqrt(np.mean(np.square(np.asarray(values)[mask])))) if mask.any() else float("nan")
+
+
+def masked_slope(values: np.ndarray, mask: np.ndarray, dt: float) -> np.ndarray:
+    """Per-row least-squares slope of ``values [trial, T]`` against time over the samples where ``mask``, in units
+    of ``values`` per second; NaN for a row with fewer than two such samples."""
+    values = np.asarray(values, dtype=np.float64)
+    mask = np.asarray(mask, dtype=bool)
+    t = np.arange(values.shape[-1]) * dt
+    out = np.full(values.shape[0], np.nan)
+    for row in range(values.shape[0]):
+        keep = mask[row]
+        if keep.sum() >= 2:
+            tk, vk = t[keep], values[row, keep]
+            dt_k = tk - tk.mean()
+            out[row] = float(np.sum(dt_k * (vk - vk.mean())) / np.sum(dt_k * dt_k))
+    return out
 
 
 def tracking_error(actual: np.ndarray, command: np.ndarray, mask: np.ndarray) -> float:

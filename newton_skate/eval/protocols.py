@@ -150,6 +150,7 @@ def _group_stats(traces: Traces, rows: np.ndarray, window: np.ndarray) -> dict:
         "tilt_rms_rad": float(metrics.masked_rms(d["tilt"], mask)),
         "tilt_rms_deg": float(np.degrees(metrics.masked_rms(d["tilt"], mask))),
         "speed": metrics.summary(d["v_filtered"][mask]) | {"trial_mean": metrics.summary(np.array(speed_per_trial))},
+        "speed_trend": metrics.summary(metrics.masked_slope(d["v_filtered"], mask, traces.dt)),
         "e_v": metrics.tracking_error(d["v_filtered"], cmd[..., 0], mask),
         "e_omega": metrics.tracking_error(d["yaw_rate"], cmd[..., 2], mask),
         "foot_separation": {
@@ -191,6 +192,19 @@ MOVING_SPEED_FRACTION = 0.5
 errors, so completion and e_v are never read without it."""
 
 
+COASTING_DECELERATION = 0.005
+"""[m/s²] A moved-at command is *coasted* when its speed falls through the window faster than this on average
+(``speed_trend``): the passive wheels' glide loss is ~0.013 m/s² (the Push policy of 2026-12-24 that pushed once and
+coasted read -0.011 to -0.015), a gait that holds its speed ~0, and 0.005 m/s² over the Push window's 9 s is 0.045
+m/s lost."""
+
+
+def is_coasting(moving: bool, speed_trend: float | None) -> bool:
+    """True if a command that is moved at loses speed through the window at more than ``COASTING_DECELERATION``."""
+    return bool(moving and speed_trend is not None and np.isfinite(speed_trend)
+                and speed_trend < -COASTING_DECELERATION)
+
+
 def is_moving(mean_speed: float | None, command: float) -> bool:
     """True if ``mean_speed`` [m/s] reaches ``MOVING_SPEED_FRACTION`` of a forward ``command`` > 0."""
     if mean_speed is None or not np.isfinite(mean_speed) or command <= 0.0:
@@ -208,6 +222,7 @@ def _velocity_protocol(engine: Engine, plan: TrialPlan, speeds: tuple[float, ...
         stats = _group_stats(traces, rows, window)
         stats["command"] = float(speed)
         stats["moving"] = is_moving(stats["speed"]["mean"], float(speed))
+        stats["coasting"] = is_coasting(stats["moving"], stats["speed_trend"]["mean"])
         # a representative trial: the longest-surviving one of this command
         best = rows[int(np.argmax(traces.alive[rows].sum(axis=1)))]
         stats["example"] = _example_series(traces, best)
@@ -223,6 +238,7 @@ def _velocity_protocol(engine: Engine, plan: TrialPlan, speeds: tuple[float, ...
         "per_command": per_command,
         "moving_commands": int(sum(c["moving"] for c in per_command.values())),
         "not_moving": not any(c["moving"] for c in per_command.values()),
+        "coasting_commands": int(sum(c["coasting"] for c in per_command.values())),
     }
 
 

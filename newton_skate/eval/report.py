@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from newton_skate.eval.protocols import COASTING_DECELERATION
+
 FIGURES = ("speed_vs_command", "completion_vs_command", "tilt", "foot_separation", "support_phases",
            "long_horizon", "robustness")
 """Figure names (``<name>.png``); each is written when its protocol ran."""
@@ -100,8 +102,29 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 
 def _moves(stats: dict) -> str:
-    """The ``moving`` flag of one command (eval/protocols.py ``is_moving``): a standing policy reads "no"."""
-    return "–" if "moving" not in stats else ("yes" if stats["moving"] else "**no**")
+    """The ``moving`` flag of one command (eval/protocols.py ``is_moving``): a standing policy reads "no", one that
+    moves but loses speed through the window (``is_coasting``) "coasts"."""
+    if "moving" not in stats:
+        return "–"
+    if not stats["moving"]:
+        return "**no**"
+    return "**coasts**" if stats.get("coasting") else "yes"
+
+
+def _trend(stats: dict) -> str:
+    """Mean speed trend over the window [m/s²] (``speed_trend``), – for results written before it existed."""
+    return _f(stats["speed_trend"]["mean"], 4) if "speed_trend" in stats else "–"
+
+
+def _coasting_note(runs) -> list[str]:
+    coasted = [(engine, [k for k, c in m["per_command"].items() if c.get("coasting")]) for engine, m in runs]
+    coasted = [(engine, keys) for engine, keys in coasted if keys]
+    if not coasted:
+        return []
+    which = "; ".join(f"{engine} at {', '.join(keys)} m/s" for engine, keys in coasted)
+    return [f"**The policy coasts** ({which}): its speed falls through the window faster than "
+            f"{COASTING_DECELERATION} m/s² (the speed trend column; the passive wheels' glide loss is ~0.013 m/s²), so "
+            "it pushed off and stopped propelling, and survival and e_v here are those of a glide.", ""]
 
 
 def _not_moving_note(runs) -> list[str]:
@@ -121,7 +144,7 @@ def _sweep_section(results: dict) -> list[str]:
            f"{m0['stabilise_s']:.1f} s at zero, then a constant v_x; {_trials(m0['trials_per_command'])} per command, "
            f"horizon {m0['horizon_s']:.1f} s. Errors over the moving part (after {m0['window_start_s']:.1f} s); "
            "foot separation = lateral left − right foot offset in the yaw frame.", ""]
-    header = ["engine", "v_cmd [m/s]", "completion", "duration [s]", "speed [m/s]", "moves",
+    header = ["engine", "v_cmd [m/s]", "completion", "duration [s]", "speed [m/s]", "moves", "speed trend [m/s²]",
               "distance mean / max [m]", "tilt RMS [rad] (°)",
               "e_v [m/s]", "e_ω [rad/s]", "foot sep. period [s]", "foot sep. amplitude [m]",
               f"fell before the window (of {m0['trials_per_command']})"]
@@ -129,12 +152,12 @@ def _sweep_section(results: dict) -> list[str]:
     for engine, m in runs:
         for key, c in m["per_command"].items():
             rows.append([engine, key, _f(c["completion_rate"], 2), _f(c["duration"]["mean"], 1),
-                         _pm(c["speed"]), _moves(c),
+                         _pm(c["speed"]), _moves(c), _trend(c),
                          f"{_f(c['travel_distance']['mean'], 2)} / {_f(c['travel_distance']['max'], 2)}",
                          _tilt(c), _f(c["e_v"]), _f(c["e_omega"]),
                          _f(c["foot_separation"]["period"]["mean"], 2),
                          _f(c["foot_separation"]["amplitude"]["mean"], 3), _fell(c)])
-    return out + _not_moving_note(runs) + _table(header, rows) + _fell_note(runs)
+    return out + _not_moving_note(runs) + _coasting_note(runs) + _table(header, rows) + _fell_note(runs)
 
 
 def _push_velocity_section(results: dict) -> list[str]:
@@ -146,12 +169,13 @@ def _push_velocity_section(results: dict) -> list[str]:
            f"Paper's table layout. {_trials(m0['trials_per_command'])} per command, {m0['horizon_s']:.1f} s each; "
            f"statistics from {m0['window_start_s']:.1f} s (8 s after command onset) to the end, on the filtered "
            "forward speed v^f = 0.9 v^f + 0.1 v^yaw.", ""]
-    header = ["engine", "v_cmd [m/s]", "actual speed [m/s]", "moves", "distance [m]", "e_v [m/s]", "e_ω [rad/s]",
-              "survival time [s]", "completion", f"fell before the window (of {m0['trials_per_command']})"]
-    rows = [[engine, key, _pm(c["speed"]), _moves(c), _pm(c["travel_distance"], 2), _f(c["e_v"]), _f(c["e_omega"]),
-             _pm(c["duration"], 2), _f(c["completion_rate"], 2), _fell(c)]
+    header = ["engine", "v_cmd [m/s]", "actual speed [m/s]", "moves", "speed trend [m/s²]", "distance [m]",
+              "e_v [m/s]", "e_ω [rad/s]", "survival time [s]", "completion",
+              f"fell before the window (of {m0['trials_per_command']})"]
+    rows = [[engine, key, _pm(c["speed"]), _moves(c), _trend(c), _pm(c["travel_distance"], 2), _f(c["e_v"]),
+             _f(c["e_omega"]), _pm(c["duration"], 2), _f(c["completion_rate"], 2), _fell(c)]
             for engine, m in runs for key, c in m["per_command"].items()]
-    return out + _not_moving_note(runs) + _table(header, rows) + _fell_note(runs)
+    return out + _not_moving_note(runs) + _coasting_note(runs) + _table(header, rows) + _fell_note(runs)
 
 
 def _long_horizon_section(results: dict) -> list[str]:
