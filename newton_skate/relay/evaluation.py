@@ -10,7 +10,9 @@
 
 Every command is flagged ``moving`` when the mean speed reaches half of it (``eval/protocols.py: is_moving``), and
 the whole evaluation ``not_moving`` when none is: a standing robot scores Pump completion ~1 and a Push e_v below
-the paper's, so a hand-over row is never read by completion and e_v alone.
+the paper's, so a hand-over row is never read by completion and e_v alone. A moved-at command is also flagged
+``coasting`` when its speed falls through the window faster than the glide loss allows (``is_coasting``: one push
+and a glide, as the Push policy of 2026-12-24 did), with the window's speed trend beside it.
 
 48 worlds x 1000 control steps; ``time_scale`` < 1 shortens every duration (CPU tests). The reductions are
 ``eval/protocols.py``'s, so the numbers equal those of the full evaluation's rows for the same commands.
@@ -70,6 +72,8 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
             "mean_speed": stats["speed"]["mean"],
             "travel_distance_m": stats["travel_distance"]["mean"],
             "moving": stats["moving"],
+            "speed_trend": stats["speed_trend"]["mean"],
+            "coasting": stats["coasting"],
         }
     return {"per_command": per_command, "trials": trials, "time_scale": time_scale, "horizon_s": plan.duration,
             "not_moving": result["not_moving"], "wall_s": time.perf_counter() - start, "engine": engine}
@@ -88,9 +92,12 @@ def evaluation_columns(gait: str, evaluation: dict) -> dict[str, float]:
         row[f"eval_e_v_{key}"] = stats["e_v"]
         row[f"eval_speed_{key}"] = stats["mean_speed"] if stats["mean_speed"] is not None else math.nan
         row[f"eval_distance_m_{key}"] = stats["travel_distance_m"]
+        row[f"eval_speed_trend_{key}"] = stats["speed_trend"]
     # a standing robot completes Pump trials and has e_v = v_cmd: the flag says whether it moved at all
     row["eval_moving_commands"] = sum(bool(stats["moving"]) for stats in evaluation["per_command"].values())
     row["eval_not_moving"] = int(evaluation["not_moving"])
+    # one push and a glide also moves at a command: the window's speed trend says whether it kept propelling
+    row["eval_coasting_commands"] = sum(bool(stats["coasting"]) for stats in evaluation["per_command"].values())
     row["eval_trials"] = evaluation["trials"]
     row["eval_time_scale"] = evaluation["time_scale"]
     row["eval_wall_s"] = evaluation["wall_s"]

@@ -31,3 +31,4 @@ def test_a_zero_action_policy_is_flagged_as_not_moving(gait):
     row = evaluation_columns(gait, evaluation)
     assert row["eval_not_moving"] == 1 and row["eval_moving_commands"] == 0
     assert "eval_speed_0.30" in row and "eval_distance_m_0.30" in row
+    assert row["eval_coasting_commands"] == 0 and math.isfinite(row["eval_speed_trend_0.30"])
