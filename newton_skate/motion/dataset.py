@@ -161,8 +161,11 @@ class MotionDataset:
         """Number of reference frames T."""
         return int(self.states["root_pos"].shape[0])
 
-    def _indices(self, n: int) -> torch.Tensor:
-        return torch.randint(0, self.num_windows, (n,), generator=self._generator, device=self.device)
+    def _indices(self, n: int, among: torch.Tensor | None = None) -> torch.Tensor:
+        """``n`` random window indices, drawn from ``among`` (window indices) when given, else from every window."""
+        count = self.num_windows if among is None else among.numel()
+        picked = torch.randint(0, count, (n,), generator=self._generator, device=self.device)
+        return picked if among is None else among[picked]
 
     def restrict_reference(self, min_forward_speed: float | None) -> int:
         """Let ``sample_amp_windows`` (the discriminator's reference) draw only windows whose newest frame moves
@@ -180,10 +183,7 @@ class MotionDataset:
 
     def sample_amp_windows(self, n: int) -> torch.Tensor:
         """Return ``n`` random reference windows, shape [n, 300] (only those ``restrict_reference`` kept)."""
-        if self._reference_windows is None:
-            return self.amp_windows[self._indices(n)]
-        pick = torch.randint(0, self._reference_windows.numel(), (n,), generator=self._generator, device=self.device)
-        return self.amp_windows[self._reference_windows[pick]]
+        return self.amp_windows[self._indices(n, self._reference_windows)]
 
     def sample_states(self, n: int) -> dict[str, torch.Tensor]:
         """Return ``n`` random reference states for reference-state initialisation.

@@ -105,18 +105,22 @@ def check_train_args(args) -> None:
         args.resume = resolve_policy_source(args.resume, gait=args.gait, flag="--resume")
     if args.log_root.exists() and not args.log_root.is_dir():
         raise CliError(f"--log-root {args.log_root} is a file, not a folder")
-    args.overrides = tuple(resolve_overrides(args))
-    # checked once: build_run reads what was resolved here instead of checking again
-    object.__setattr__(args, CHECKED, {"discriminator": discriminator_overrides(args)})
+    stored, args.overrides = resolve_overrides(args)
+    # checked once: build_run reads what was resolved here instead of checking again (and reading the state again)
+    from newton_skate.training.overrides import changed_env_overrides
+
+    object.__setattr__(args, CHECKED, {"discriminator": discriminator_overrides(args),
+                                       "changed_env": changed_env_overrides(stored, args.overrides)})
 
 
 CHECKED = "_checked_by_check_train_args"
 """Attribute ``check_train_args`` leaves on the args it checked (with the resolved ``--disc-*`` overrides)."""
 
 
-def resolve_overrides(args) -> list[str]:
-    """The run's ``--set`` list: a resumed run's stored overrides, then the given ones (a key given again takes its
-    new value); each is checked against fresh configs here, before anything is built."""
+def resolve_overrides(args) -> tuple[list[str], tuple[str, ...]]:
+    """The resumed state's stored ``--set`` list ([] for a fresh run) and the run's: the stored overrides, then the
+    given ones (a key given again takes its new value); each is checked against fresh configs here, before anything
+    is built."""
     from newton_skate.amp.runner_cfg import amp_runner_cfg
     from newton_skate.checkpoints.files import stored_overrides
     from newton_skate.tasks import GAITS
@@ -127,7 +131,7 @@ def resolve_overrides(args) -> list[str]:
     overrides = [parse_override(text) for text in texts]
     env_cfg = apply_overrides(GAITS[args.gait](), overrides, tree="env")
     apply_overrides(amp_runner_cfg(env_cfg), overrides, tree="learner")
-    return texts
+    return stored, tuple(texts)
 
 
 def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--motion-file") -> None:
@@ -154,13 +158,12 @@ def check_motion_dataset(path: Path, *, gait: str | None = None, flag: str = "--
 def build_run(args: TrainArgs):
     """Create (env, runner, dataset, log_dir) for ``args``; every input is validated with a clear message."""
     from newton_skate.amp.runner_cfg import amp_runner_cfg, build_train_cfg
-    from newton_skate.checkpoints.files import stored_overrides
     from newton_skate.checkpoints.runner import ResumableRunner
     from newton_skate.env.contract import policy_contract
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset
     from newton_skate.tasks import GAITS
-    from newton_skate.training.overrides import apply_overrides, changed_env_overrides, parse_override
+    from newton_skate.training.overrides import apply_overrides, parse_override
 
     if getattr(args, CHECKED, None) is None:  # built from code (tests, benchmarks), not through train.py's main
         check_train_args(args)
@@ -229,7 +232,7 @@ def build_run(args: TrainArgs):
     runner.alg.set_motion_reference(dataset)
     if args.resume is not None:
         runner.load_checked(args.resume)
-        changed = changed_env_overrides(stored_overrides(args.resume), args.overrides)
+        changed = getattr(args, CHECKED)["changed_env"]
         if changed and learner.refit_value_on_resume:
             runner.alg.value_refit_pending = True
             if rank == 0:
