@@ -105,3 +105,37 @@ def test_gpu_ab_relay_counts_arms_against_the_files_that_come_back(tmp_path):
     assert both.returncode == 2 and "at most 4 arms beside the relay of 2 gait(s)" in both.stderr
     pump_only = run("--relay", "pump", *[f"a{i}:push" for i in range(7)])
     assert pump_only.returncode == 2 and "at most 6 arms beside the relay of 1 gait(s)" in pump_only.stderr
+
+
+def test_gpu_warm_compiles_each_gait_on_a_copy_of_its_relay(tmp_path):
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    calls = tmp_path / "calls.txt"
+    recorder = bin_dir / "python3"
+    recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\n')
+    recorder.chmod(0o755)
+    relays = tmp_path / "relays"
+    env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "WARM_RELAYS": str(relays),
+           "OUT": str(tmp_path / "out")}
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_warm.sh"), "--envs", "16", "--cache",
+                             str(tmp_path / "cache"), "pump", "push"], capture_output=True, text=True, env=env,
+                            timeout=60)
+    assert result.returncode == 0, result.stderr
+    rows = [line.split("\x1f")[:-1] for line in calls.read_text().splitlines() if line]
+    trains = {flag(row, "--gait")[0]: row for row in rows if row and row[0] == "train.py"}
+    assert set(trains) == {"pump", "push"}
+    for gait, call in trains.items():
+        copy = str(relays / gait)
+        # it hands over to a copy, never to policies/<gait>, and trains one iteration at the given size
+        assert flag(call, "--handover") == [copy] and flag(call, "--max-iterations") == ["1"]
+        assert flag(call, "--num-envs") == ["16"] and flag(call, "--handover-trials") == ["1"]
+        if (REPO / "policies" / gait / "state.pt").is_file():
+            assert flag(call, "--resume") == [copy] and (relays / gait / "state.pt").is_file()
+    packs = [row for row in rows if row[:3] == ["-m", "newton_skate.relay", "pack-cache"]]
+    assert len(packs) == 1 and flag(packs[0], "--max-parts") == ["8"]
+
+
+def test_gpu_warm_refuses_an_unknown_argument(tmp_path):
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_warm.sh"), "walk"], capture_output=True,
+                            text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}, timeout=30)
+    assert result.returncode == 2 and "unknown argument 'walk'" in result.stderr
