@@ -12,7 +12,8 @@
 #              and hands over to it (the relay's evaluation from rest, progress row, state, ONNX), which comes back
 #              in the arm's tar as <arm>/relay/: a branch the relay can continue from if it wins);
 #              handover=new, without resume=: a fresh arm that hands over to a new, empty $AB_RELAYS/<arm> (a new
-#              relay that comes back the same way, so a fresh arm that wins can be continued)
+#              relay that comes back the same way, so a fresh arm that wins can be continued);
+#              fresh_d=1 with resume=: train.py --fresh-discriminator (the resumed policy meets an untrained D)
 #   e.g.  push_sigma1:push:'resume=policies/push;handover=1;env.reward_params.sigma_lin_vel=1.0'
 #         pump_new:pump  'pump_old:pump:env.reset.speed_tolerance=0.05;ppo.learning_rate=1e-3'  pump_16k:pump:num_envs=16384
 #
@@ -42,6 +43,9 @@ for spec in "${arms[@]}"; do
   if [[ $keys == *";handover=new;"* && $keys == *";resume="* ]]; then
     echo "gpu_ab.sh: arm '${spec%%:*}': handover=new starts a new relay; with resume=DIR use handover=1" >&2; exit 2
   fi
+  if [[ $keys == *";fresh_d=1;"* && $keys != *";resume="* ]]; then
+    echo "gpu_ab.sh: arm '${spec%%:*}': fresh_d=1 needs resume=DIR (a fresh arm's D is untrained anyway)" >&2; exit 2
+  fi
   if [[ $keys == *";handover=1;"* && $keys != *";resume="* ]]; then
     echo "gpu_ab.sh: arm '${spec%%:*}': handover=1 needs resume=DIR (a relay folder to branch off)" >&2; exit 2
   fi
@@ -59,7 +63,7 @@ python3 -c "import torch, warp, newton, rsl_rl; print('[gpu_ab] torch', torch.__
 torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'cpu')" || { stamp "install check failed"; exit 3; }
 
 run_arm() {
-  local spec="$1" name gait sets=() resume=() handover=() resume_dir="" branch=0 rundir arm_envs="$envs"
+  local spec="$1" name gait sets=() flags=() resume=() handover=() resume_dir="" branch=0 rundir arm_envs="$envs"
   name="${spec%%:*}"; local rest="${spec#*:}"; gait="${rest%%:*}"
   if [ "$rest" != "$gait" ]; then
     IFS=';' read -ra kvs <<< "${rest#*:}"
@@ -69,6 +73,7 @@ run_arm() {
         resume=*) resume_dir="${kv#resume=}"; resume=(--resume "$resume_dir") ;;
         handover=1) branch=1 ;;
         handover=new) branch=2 ;;
+        fresh_d=1) flags+=(--fresh-discriminator) ;;
         *) sets+=(--set "$kv") ;;
       esac
     done
@@ -83,7 +88,7 @@ run_arm() {
   fi
   timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --gait "$gait" --num-envs "$arm_envs" --seed "$seed" \
     --max-iterations 1000000 --max-minutes "$minutes" --save-interval 1000000 --run-name "$name" \
-    --log-root /tmp/ab_runs --overwrite "${resume[@]}" "${handover[@]}" "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
+    --log-root /tmp/ab_runs --overwrite "${resume[@]}" "${handover[@]}" "${flags[@]}" "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
   local rc=$?
   local keep="$stamp_dir/$name"; mkdir -p "$keep"
   tail -n 80 "/tmp/ab_$name.log" > "$keep/train_tail.log"

@@ -155,9 +155,9 @@ def runner_state(runner, *, relay: dict, config: dict | None = None) -> dict:
 def load_relay_state(runner, path: str | os.PathLike, load_cfg: dict | None = None) -> dict:
     """Restore a ``SkateRunner`` from a relay folder or ``state.pt``; return the state's ``relay`` metadata.
 
-    ``load_cfg`` keys as rsl-rl's (``actor``, ``critic``, ``iteration``, ``optimizer``) plus ``discriminator``; None
-    loads everything: networks and normalizers, the iteration, the curriculum step counter, the learning rate and,
-    if ``optimizer.pt`` is beside the state, both optimizers.
+    ``load_cfg`` keys as rsl-rl's (``actor``, ``critic``, ``iteration``, ``optimizer``) plus ``discriminator`` and
+    ``discriminator_optimizer`` (AMPPPO's); None loads everything: networks and normalizers, the iteration, the
+    curriculum step counter, the learning rate and, if ``optimizer.pt`` is beside the state, both optimizers.
     """
     from newton_skate.amp.runner import CheckpointMismatchError
 
@@ -201,6 +201,6 @@ def load_relay_state(runner, path: str | os.PathLike, load_cfg: dict | None = No
                                   f"{file} from {state['iteration']}: remove the stale optimizer file")
         alg.optimizer.load_state_dict(optimizers["optimizer_state_dict"])
         runner.set_learning_rate(state["learning_rate"])
-        if optimizers.get("discriminator_optimizer_state_dict") is not None:
+        if want("discriminator_optimizer") and optimizers.get("discriminator_optimizer_state_dict") is not None:
             alg.discriminator_optimizer.load_state_dict(optimizers["discriminator_optimizer_state_dict"])
     return dict(state["relay"])

@@ -103,6 +103,8 @@ def check_train_args(args) -> None:
         check_motion_dataset(args.motion_file, gait=args.gait)
     if args.resume is not None:
         args.resume = resolve_policy_source(args.resume, gait=args.gait, flag="--resume")
+    elif args.fresh_discriminator:
+        raise CliError("--fresh-discriminator needs --resume (a fresh run's discriminator is untrained anyway)")
     if args.log_root.exists() and not args.log_root.is_dir():
         raise CliError(f"--log-root {args.log_root} is a file, not a folder")
     stored, args.overrides = resolve_overrides(args)
@@ -114,6 +116,9 @@ def check_train_args(args) -> None:
 
 
 CHECKED = "_checked_by_check_train_args"
+RESUME_WITHOUT_DISCRIMINATOR = {"actor": True, "critic": True, "optimizer": True, "iteration": True,
+                                "discriminator": False, "discriminator_optimizer": False}
+"""``load_cfg`` of a resume with ``--fresh-discriminator``: everything but D and its optimizer."""
 """Attribute ``check_train_args`` leaves on the args it checked (with the resolved ``--disc-*`` overrides)."""
 
 
@@ -231,11 +236,15 @@ def build_run(args: TrainArgs):
     runner.config_overrides = list(args.overrides)
     runner.alg.set_motion_reference(dataset)
     if args.resume is not None:
-        runner.load_checked(args.resume)
+        fresh_d = args.fresh_discriminator
+        runner.load_checked(args.resume, load_cfg=RESUME_WITHOUT_DISCRIMINATOR if fresh_d else None)
         changed = getattr(args, CHECKED)["changed_env"]
-        if changed and learner.refit_value_on_resume:
+        if fresh_d and rank == 0:
+            print("[newton-skate] --fresh-discriminator: the discriminator, its AMP-window normalizer and "
+                  "optimizer start untrained; the critic is refit to the first rollout's returns", flush=True)
+        if (changed or fresh_d) and learner.refit_value_on_resume:  # a new D changes the style reward as well
             runner.alg.value_refit_pending = True
-            if rank == 0:
+            if rank == 0 and changed:
                 print(f"[newton-skate] the resume changes {', '.join(changed)}: the critic is refit to the first "
                       "rollout's returns (refit_value_on_resume)", flush=True)
     return env, runner, contract, log_dir, learner

@@ -82,6 +82,10 @@ class RelayOptions:
 
     resume: Annotated[Path | None, default_hint("a fresh run", "PATH")] = None
     """Resume from a relay folder policies/<gait> (networks, normalizers, counters) or a model_<it>.pt (+ optimizer)."""
+    fresh_discriminator: Annotated[bool, tyro.conf.FlagCreatePairsOff] = False
+    """With --resume: keep this run's untrained discriminator (network, AMP-window normalizer, optimizer) instead of
+    the resumed one; the critic is refit to the first rollout's returns. For a D that separates the resumed policy
+    from the reference so far that its style reward is flat (docs/amp.md, "A fresh discriminator on resume")."""
     handover: Annotated[Path | None, default_hint("no hand-over", "PATH")] = None
     """After training, hand the chunk over to this relay folder policies/<gait> (state, ONNX, evaluation, progress)."""
     handover_trials: int = 16

@@ -76,6 +76,17 @@ def test_a_fresh_arm_with_handover_new_starts_a_relay_in_an_empty_folder(tmp_pat
     assert (tmp_path / "results" / "fresh" / "relay").is_dir()
 
 
+def test_fresh_d_becomes_the_flag_and_needs_a_relay_folder(tmp_path):
+    source = tmp_path / "policies" / "push"
+    source.mkdir(parents=True)
+    (call,) = run_ab(tmp_path, f"newd:push:resume={source};handover=1;fresh_d=1;env.task_reward_gain=20")
+    assert "--fresh-discriminator" in call and flag(call, "--set") == ["env.task_reward_gain=20"]
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "lone:push:fresh_d=1"],
+                            capture_output=True, text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+                            timeout=30)
+    assert result.returncode == 2 and "fresh_d=1 needs resume=DIR" in result.stderr
+
+
 def test_handover_new_with_a_relay_folder_is_refused(tmp_path):
     arm = "x:push:resume=policies/push;handover=new"
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), arm], capture_output=True, text=True,

@@ -173,3 +173,36 @@ def test_build_run_does_not_check_again_what_check_train_args_checked(tmp_path, 
     env, runner, _, _, _ = train.build_run(args)
     assert runner.alg.amp_cfg.learning_rate == 3e-5  # the --disc-* values resolved by the one check
     env.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("source", ["checkpoint", "relay"])
+def test_a_resume_with_a_fresh_discriminator_keeps_the_policy_and_starts_d_untrained(tmp_path, source):
+    from newton_skate.checkpoints.relay_state import state_from_checkpoint, write_state
+
+    _, trained, _, log_dir, learner = build_run(tiny_args(tmp_path, "push", max_iterations=1))
+    trained.learn(learner.max_iterations)
+    resume = log_dir / "model_0.pt"
+    if source == "relay":  # a relay folder with optimizer.pt: D's Adam moments must stay out as well
+        resume = tmp_path / "relay"
+        write_state(resume, *state_from_checkpoint(log_dir / "model_0.pt", contract=trained.contract, config=None,
+                                                   relay={}))
+    _, untrained, *_ = build_run(tiny_args(tmp_path, "push", run_name="untrained"))
+    _, resumed, *_ = build_run(tiny_args(tmp_path, "push", run_name="resumed", resume=resume,
+                                         fresh_discriminator=True))
+    before, fresh, after = _state(trained), _state(untrained), _state(resumed)
+    for key in after:
+        if key.startswith(("actor.", "critic.", "ppo_opt.")):  # the policy, critic and PPO's moments go on
+            torch.testing.assert_close(after[key], before[key], rtol=0, atol=0, msg=key)
+        elif key.startswith("disc."):  # D and its AMP-window normalizer: the same seed's untrained ones
+            torch.testing.assert_close(after[key], fresh[key], rtol=0, atol=0, msg=key)
+    trained_d = [k for k in before if k.startswith("disc.") and not torch.equal(before[k], fresh[k])]
+    assert trained_d, "one iteration left D as it was initialised: the test cannot tell the two apart"
+    assert not any(k.startswith("disc_opt.") for k in after)  # no Adam moments of the old D
+    assert resumed.iterations_done == 1  # the counters still load
+    assert resumed.alg.value_refit_pending  # a new D changes the style reward: the critic is refit
+
+
+def test_fresh_discriminator_without_resume_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="--fresh-discriminator needs --resume"):
+        build_run(tiny_args(tmp_path, "pump", fresh_discriminator=True))
