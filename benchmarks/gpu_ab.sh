@@ -3,7 +3,8 @@
 # budget; each arm's iterations.jsonl, config.json and log tail come back in $OUT/ab_<arm>.tar as soon as it ends.
 #
 #   bash benchmarks/gpu_ab.sh [--minutes M] [--envs N] [--seed S] [--out DIR] [--cache DIR] [--pack-cache] \
-#        [--results DIR] ARM_SPEC [ARM_SPEC ...]
+#        [--results DIR] [--save-interval K] ARM_SPEC [ARM_SPEC ...]
+#   --save-interval K: a checkpoint every K iterations (default: only the last; gpu_detach.sh snapshots them)
 #   --results DIR: where the arms' logs are kept and tarred from (default benchmarks/results/<UTC stamp>_ab)
 #   ARM_SPEC = name:gait[:KEY=VALUE[;KEY=VALUE...]]   (train.py --set overrides, ";"-separated; none = the defaults;
 #              the key num_envs=N sets that arm's worlds instead of --envs; resume=DIR branches the arm off a relay
@@ -22,7 +23,7 @@
 set -uo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"; cd "$repo"
 minutes=5; envs=4096; seed=42; out="${OUT:-gpu_out}"; cache=.warp_cache; parts=.warp_cache_parts; pack_cache=0
-arms=(); stamp_dir="benchmarks/results/$(date -u +%Y%m%d_%H%M)_ab"
+save_interval=1000000; arms=(); stamp_dir="benchmarks/results/$(date -u +%Y%m%d_%H%M)_ab"
 while [ $# -gt 0 ]; do
   case "$1" in
     --minutes) minutes="$2"; shift 2 ;;
@@ -32,6 +33,7 @@ while [ $# -gt 0 ]; do
     --cache) cache="$2"; shift 2 ;;
     --results) stamp_dir="$2"; shift 2 ;;
     --pack-cache) pack_cache=1; shift ;;
+    --save-interval) save_interval="$2"; shift 2 ;;
     -*) echo "gpu_ab.sh: unknown option '$1'" >&2; exit 2 ;;
     *) arms+=("$1"); shift ;;
   esac
@@ -87,7 +89,7 @@ run_arm() {
     rm -rf "$relay_dir"; mkdir -p "$relay_dir"; handover=(--handover "$relay_dir")
   fi
   timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --gait "$gait" --num-envs "$arm_envs" --seed "$seed" \
-    --max-iterations 1000000 --max-minutes "$minutes" --save-interval 1000000 --run-name "$name" \
+    --max-iterations 1000000 --max-minutes "$minutes" --save-interval "$save_interval" --run-name "$name" \
     --log-root /tmp/ab_runs --overwrite "${resume[@]}" "${handover[@]}" "${flags[@]}" "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
   local rc=$?
   local keep="$stamp_dir/$name"; mkdir -p "$keep"

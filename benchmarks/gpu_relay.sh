@@ -16,6 +16,7 @@
 #                        (8 files come back at most: 2 gaits x 2 files leave 4 parts = 64 MiB)
 #     --trials N         hand-over evaluation trials per command, 16
 #     --seed S           training seed, 42
+#     --save-interval K  a checkpoint every K iterations (gpu_detach.sh snapshots the newest), 50
 #     --fresh            start new relays even where policies/<gait> holds one (a state this code cannot resume,
 #                        e.g. after an action-scale change, starts a new relay anyway, with a warning)
 #     -- ARGS            everything after -- goes to train.py (e.g. -- --mixed-precision, -- --set ppo.learning_rate=3e-4;
@@ -24,7 +25,7 @@
 set -uo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"; cd "$repo"
 minutes=5; mode=parallel; envs=4096; out="${OUT:-gpu_out}"; pack=tar; cache=.warp_cache; parts=.warp_cache_parts
-pack_cache=0; trials=16; seed=42; fresh=0; gaits=(); extra=()
+pack_cache=0; trials=16; seed=42; fresh=0; gaits=(); extra=(); save_interval=50
 while [ $# -gt 0 ]; do
   case "$1" in
     --minutes) minutes="$2"; shift 2 ;;
@@ -37,6 +38,7 @@ while [ $# -gt 0 ]; do
     --pack-cache) pack_cache=1; shift ;;
     --trials) trials="$2"; shift 2 ;;
     --seed) seed="$2"; shift 2 ;;
+    --save-interval) save_interval="$2"; shift 2 ;;
     --fresh) fresh=1; shift ;;
     --) shift; extra=("$@"); break ;;
     pump|push) gaits+=("$1"); shift ;;
@@ -81,7 +83,7 @@ run_gait() {
     fi
   fi
   timeout $(( ${minutes%.*} * 60 + 420 )) python3 train.py --gait "$gait" --num-envs "$envs" --seed "$seed" \
-    --max-iterations 1000000 --max-minutes "$minutes" --save-interval 50 --run-name "$run" --log-root /tmp/relay_runs \
+    --max-iterations 1000000 --max-minutes "$minutes" --save-interval "$save_interval" --run-name "$run" --log-root /tmp/relay_runs \
     --handover "policies/$gait" --handover-trials "$trials" "${resume[@]}" "${extra[@]}" > "$out/train_$gait.log" 2>&1
   local rc=$?
   if [ $rc -ne 0 ] && ls /tmp/relay_runs/$gait/$run/model_*.pt > /dev/null 2>&1 \
