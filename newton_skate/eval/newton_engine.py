@@ -32,7 +32,8 @@ class NewtonEngine:
     name = "newton"
 
     def __init__(self, gait: str, *, checkpoint: Path | None, wheel_model: str = "slices:9", device: str = "cpu",
-                 seed: int = 0, record_dir: Path | None = None, record_every: int = 2, progress: bool = True):
+                 seed: int = 0, record_dir: Path | None = None, record_every: int = 2, progress: bool = True,
+                 stochastic: bool = False):
         self.gait = gait
         self.checkpoint = checkpoint
         self.wheel_model = wheel_model
@@ -42,6 +43,9 @@ class NewtonEngine:
         self.record_every = max(int(record_every), 1)
         """Record every n-th control step (2: 25 Hz replays, half the file size and time)."""
         self.progress = progress
+        self.stochastic = stochastic
+        """Sample actions from the policy's Gaussian (its training noise, seeded by ``seed``) instead of acting on
+        its mean: a diagnosis of motion that only the exploration noise makes (docs/evaluation.md)."""
         self.policy = None
         self.runner = None
         self.contract: dict | None = None
@@ -78,6 +82,10 @@ class NewtonEngine:
             runner.load_checked(self.checkpoint, load_cfg={"actor": True})
         self.runner = runner
         self.policy = runner.get_inference_policy(device=env.device)
+        if self.stochastic:
+            actor = runner.alg.actor
+            actor.eval()  # no normalizer update from what it samples
+            self.policy = lambda obs: actor(obs, stochastic_output=True)
 
     def run(self, plan: TrialPlan) -> Traces:
         """Execute ``plan`` with one world per trial and return the raw traces."""

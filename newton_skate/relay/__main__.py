@@ -44,6 +44,8 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("--device", default=None)
     e.add_argument("--trials", type=int, default=16)
     e.add_argument("--time-scale", type=float, default=1.0)
+    e.add_argument("--stochastic", action="store_true",
+                   help="sample the policy's actions (its training noise) instead of its mean: motion only noise makes")
     f = sub.add_parser("plot", help="draw a relay's learning curves (progress.csv + the chunks' iteration logs)")
     f.add_argument("path", type=Path, help="the relay folder, policies/<gait>")
     f.add_argument("--out", type=Path, help="the figure (default: docs/figures/relay_<gait>.png of the checkout)")
@@ -103,7 +105,8 @@ def _run(args) -> int:
         import warp as wp
 
         device = args.device or ("cuda:0" if wp.is_cuda_available() else "cpu")
-        result = handover_evaluation(gait, args.path, device=device, trials=args.trials, time_scale=args.time_scale)
+        result = handover_evaluation(gait, args.path, device=device, trials=args.trials, time_scale=args.time_scale,
+                                     stochastic=args.stochastic)
         result.pop("engine")
         print(json.dumps(result, indent=2))
     elif args.command == "plot":

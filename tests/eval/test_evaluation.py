@@ -114,3 +114,13 @@ def test_checkpoint_actor_is_the_evaluated_policy(tmp_path):
     with torch.inference_mode():
         torch.testing.assert_close(loaded.policy(obs), trained.policy(obs))
         assert not torch.allclose(fresh.policy(obs), trained.policy(obs))
+
+    # stochastic: the same policy's actions drawn from its Gaussian, around the mean the default engine acts on
+    noisy = NewtonEngine("pump", checkpoint=path, device="cpu", seed=2, progress=False, stochastic=True)
+    noisy.load_policy(env)
+    with torch.inference_mode():
+        mean = loaded.policy(obs)
+        samples = torch.stack([noisy.policy(obs) for _ in range(40)])  # 40 x 2 worlds x 23 actions
+        std = noisy.runner.alg.actor.output_std  # the distribution's std, set by the samples' forward passes
+    z = (samples - mean) / std
+    assert abs(float(z.mean())) < 0.15 and 0.9 < float(z.std()) < 1.1
