@@ -45,7 +45,7 @@ class NewtonEngine:
         self.progress = progress
         self.stochastic = stochastic
         """Sample actions from the policy's Gaussian (its training noise, seeded by ``seed``) instead of acting on
-        its mean: a diagnosis of motion that only the exploration noise makes (docs/evaluation.md)."""
+        its mean: a diagnosis of motion that only the noise makes (docs/relay.md, "Hand-over evaluation")."""
         self.policy = None
         self.runner = None
         self.contract: dict | None = None

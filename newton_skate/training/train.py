@@ -116,10 +116,10 @@ def check_train_args(args) -> None:
 
 
 CHECKED = "_checked_by_check_train_args"
+"""Attribute ``check_train_args`` leaves on the args it checked (with the resolved ``--disc-*`` overrides)."""
 RESUME_WITHOUT_DISCRIMINATOR = {"actor": True, "critic": True, "optimizer": True, "iteration": True,
                                 "discriminator": False, "discriminator_optimizer": False}
 """``load_cfg`` of a resume with ``--fresh-discriminator``: everything but D and its optimizer."""
-"""Attribute ``check_train_args`` leaves on the args it checked (with the resolved ``--disc-*`` overrides)."""
 
 
 def resolve_overrides(args) -> tuple[list[str], tuple[str, ...]]:

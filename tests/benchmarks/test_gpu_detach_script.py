@@ -40,6 +40,7 @@ def test_a_detached_job_runs_on_and_its_files_come_home_once(tmp_path):
     assert again.returncode == 2 and "still running" in again.stderr
     flag.touch()
     ended = detach(tmp_path, "poll", "job", "--wait", "20", out="out2")
+    assert ended.returncode == 0, ended.stderr
     assert "ended, rc 3" in (tmp_path / "out2" / "status_job.txt").read_text()
     assert (tmp_path / "out2" / "a.tar").read_text() == "r\n"
     later = detach(tmp_path, "poll", "job", "--wait", "1", out="out3")
