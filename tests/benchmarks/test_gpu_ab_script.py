@@ -5,25 +5,22 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
+from .python3_recorder import install_python3_recorder, recorded_calls
+
 REPO = Path(__file__).resolve().parents[2]
 
 
 def run_ab(tmp_path: Path, *arms: str) -> list[list[str]]:
     """Run gpu_ab.sh with a ``python3`` on PATH that records its arguments; return the train.py calls. Branch
     relay folders (``handover=1``) go to ``tmp_path/relays``."""
-    bin_dir = tmp_path / "bin"
-    bin_dir.mkdir()
-    calls = tmp_path / "calls.txt"
-    recorder = bin_dir / "python3"
-    recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\n')
-    recorder.chmod(0o755)
+    bin_dir, calls = install_python3_recorder(tmp_path)
     env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "AB_RELAYS": str(tmp_path / "relays")}
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--minutes", "1", "--envs", "64",
                              "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"),
                              "--results", str(tmp_path / "results"), *arms],
                             capture_output=True, text=True, env=env, timeout=60)
     assert result.returncode == 0, result.stderr
-    rows = [line.split("\x1f")[:-1] for line in calls.read_text().splitlines() if line]
+    rows = recorded_calls(calls)
     return [row for row in rows if row and row[0] == "train.py"]
 
 
@@ -119,12 +116,7 @@ def test_gpu_ab_relay_counts_arms_against_the_files_that_come_back(tmp_path):
 
 
 def test_gpu_warm_compiles_each_gait_on_a_copy_of_its_relay(tmp_path):
-    bin_dir = tmp_path / "bin"
-    bin_dir.mkdir()
-    calls = tmp_path / "calls.txt"
-    recorder = bin_dir / "python3"
-    recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\n')
-    recorder.chmod(0o755)
+    bin_dir, calls = install_python3_recorder(tmp_path)
     relays = tmp_path / "relays"
     env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "WARM_RELAYS": str(relays),
            "OUT": str(tmp_path / "out")}
@@ -132,7 +124,7 @@ def test_gpu_warm_compiles_each_gait_on_a_copy_of_its_relay(tmp_path):
                              str(tmp_path / "cache"), "pump", "push"], capture_output=True, text=True, env=env,
                             timeout=60)
     assert result.returncode == 0, result.stderr
-    rows = [line.split("\x1f")[:-1] for line in calls.read_text().splitlines() if line]
+    rows = recorded_calls(calls)
     trains = {flag(row, "--gait")[0]: row for row in rows if row and row[0] == "train.py"}
     assert set(trains) == {"pump", "push"}
     for gait, call in trains.items():

@@ -9,17 +9,13 @@ import tarfile
 import time
 from pathlib import Path
 
+from .python3_recorder import install_python3_recorder, recorded_calls
+
 REPO = Path(__file__).resolve().parents[2]
 
 
 def detach(tmp_path: Path, *args: str, out: str = "out") -> subprocess.CompletedProcess:
-    bin_dir = tmp_path / "bin"
-    if not bin_dir.is_dir():
-        bin_dir.mkdir()
-        recorder = bin_dir / "python3"  # records each call; writes nothing, as a hand-over that did nothing
-        recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{tmp_path / "calls.txt"}"\n'
-                            f'echo >> "{tmp_path / "calls.txt"}"\n')
-        recorder.chmod(0o755)
+    bin_dir, _ = install_python3_recorder(tmp_path)  # a hand-over that writes nothing
     env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "DETACH_ROOT": str(tmp_path / "jobs"),
            "AB_RUNS": str(tmp_path / "ab_runs"), "RELAY_RUNS": str(tmp_path / "relay_runs"),
            "AB_RELAYS": str(tmp_path / "relays"), "OUT": str(tmp_path / out)}
@@ -69,7 +65,7 @@ def test_a_poll_snapshots_the_newest_settled_checkpoint_of_each_run_still_going(
     polled = detach(tmp_path, "poll", "job", "--wait", "1")
     flag.touch()
     assert polled.returncode == 0, polled.stderr
-    rows = [line.split("\x1f")[:-1] for line in (tmp_path / "calls.txt").read_text().splitlines() if line]
+    rows = recorded_calls(tmp_path / "calls.txt")
     handovers = [row for row in rows if row[:3] == ["-m", "newton_skate.relay", "handover"]]
     assert len(handovers) == 1
     (call,) = handovers

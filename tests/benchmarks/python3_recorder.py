@@ -1,0 +1,23 @@
+"""A ``python3`` for the shell-script tests: it records each call's arguments and does nothing else."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def install_python3_recorder(tmp_path: Path) -> tuple[Path, Path]:
+    """Write ``tmp_path/bin/python3`` (put the folder first on PATH); return (that folder, its calls file)."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir(exist_ok=True)
+    calls = tmp_path / "calls.txt"
+    recorder = bin_dir / "python3"
+    recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\n')
+    recorder.chmod(0o755)
+    return bin_dir, calls
+
+
+def recorded_calls(calls: Path) -> list[list[str]]:
+    """Each recorded call's arguments (``train.py ...``, ``-m module ...``); none if python3 was never run."""
+    if not calls.is_file():
+        return []
+    return [line.split("\x1f")[:-1] for line in calls.read_text().splitlines() if line]
