@@ -100,12 +100,17 @@ def check_onnx_matches_torch(
     *,
     num_samples: int = 256,
     atol: float = 1.0e-5,
+    rtol: float = 1.0e-5,
     seed: int = 0,
 ) -> float:
     """Run onnxruntime and the torch policy on the same random observations; return the max abs difference.
 
+    Float32 rounding grows with the actions' size, so the bound is ``atol + rtol * max|torch action|``: an absolute
+    1e-5 alone failed a Pump snapshot at 1.05e-5 (2026-12-24) and would have failed its hand-over. A wrong export
+    (a normalizer left out, other weights) differs by orders of magnitude more.
+
     Raises:
-        AssertionError: If the outputs differ by more than ``atol`` anywhere.
+        AssertionError: If the outputs differ by more than that bound anywhere.
     """
     import onnxruntime
 
@@ -118,6 +123,8 @@ def check_onnx_matches_torch(
     session = onnxruntime.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
     (actual,) = session.run(None, {session.get_inputs()[0].name: obs.numpy()})
     error = float(abs(actual - expected).max())
-    if error > atol:
-        raise AssertionError(f"ONNX and torch policies differ by {error:.3e} (> atol {atol:.1e}) on {onnx_path}.")
+    bound = atol + rtol * float(abs(expected).max())
+    if error > bound:
+        raise AssertionError(f"ONNX and torch policies differ by {error:.3e} (> {bound:.2e} = atol {atol:.1e} + rtol "
+                             f"{rtol:.1e} x max|action|) on {onnx_path}.")
     return error

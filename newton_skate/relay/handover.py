@@ -21,7 +21,9 @@ import csv
 import datetime
 import json
 import math
+import os
 import re
+import shutil
 import time
 import uuid
 from pathlib import Path
@@ -217,12 +219,18 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
         "date_utc": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
     state["relay"] = relay
-    write_state(out_dir, state, optimizers if with_optimizer else None)
-
     from newton_skate.amp.export import check_onnx_matches_torch, export_policy
 
-    exported = export_policy(engine.runner, out_dir, contract)
+    # export and check first, beside the folder: a failed check leaves the relay as it was, not a new ONNX and
+    # state without their progress row
+    staging = out_dir / ".handover_staging"
+    shutil.rmtree(staging, ignore_errors=True)
+    exported = export_policy(engine.runner, staging, contract)
     onnx_error = check_onnx_matches_torch(exported.onnx_path, engine.runner)
+    write_state(out_dir, state, optimizers if with_optimizer else None)
+    for path in (exported.onnx_path, exported.contract_path):
+        os.replace(path, out_dir / path.name)
+    shutil.rmtree(staging)
 
     row = {
         "date_utc": relay["date_utc"],

@@ -76,6 +76,23 @@ def test_onnx_matches_torch_with_normalizer_folded_in(exported):
     assert not torch.allclose(torch_actions, unnormalized, atol=1e-3)
 
 
+def test_the_onnx_check_scales_with_the_actions_and_catches_a_wrong_export(tmp_path):
+    large = trained_actor()
+    with torch.no_grad():  # actions ~1e4: float32 rounding alone then exceeds an absolute 1e-5
+        large.mlp[-1].weight.mul_(1e4)
+        large.mlp[-1].bias.mul_(1e4)
+    exported = export_policy(large, tmp_path / "large", CONTRACT)
+    error = check_onnx_matches_torch(exported.onnx_path, large, num_samples=64)
+    assert error > 1e-5  # an absolute 1e-5 alone would have refused this correct export
+    with pytest.raises(AssertionError, match="differ by"):
+        check_onnx_matches_torch(exported.onnx_path, large, num_samples=64, rtol=0.0)
+    other = trained_actor()
+    with torch.no_grad():
+        other.mlp[0].weight.add_(0.01)  # another policy: far outside the rounding bound
+    with pytest.raises(AssertionError, match="differ by"):
+        check_onnx_matches_torch(exported.onnx_path, other, num_samples=64)
+
+
 def test_contract_errors_are_clear(tmp_path):
     actor = trained_actor()
     with pytest.raises(ValueError, match="reserved"):

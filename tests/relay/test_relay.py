@@ -161,3 +161,22 @@ def test_bad_states_give_clear_errors(relay, probe, tmp_path):
     # a fresh run may not hand over into a folder that holds another relay
     with pytest.raises(RelayStateError, match="holds relay"):
         check_can_hand_over(relay["policies"], None)
+
+
+@pytest.mark.slow
+def test_a_hand_over_whose_onnx_check_fails_leaves_the_relay_as_it_was(relay, tmp_path, monkeypatch):
+    from newton_skate.amp import export
+    from newton_skate.relay.handover import handover
+
+    folder = tmp_path / "push"
+    shutil.copytree(relay["snapshot"], folder)
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+
+    def mismatch(*_args, **_kwargs):
+        raise AssertionError("ONNX and torch policies differ by 1 (test)")
+
+    monkeypatch.setattr(export, "check_onnx_matches_torch", mismatch)
+    with pytest.raises(AssertionError, match="differ by 1"):
+        handover(run_dir=relay["second"], out_dir=folder, evaluate=False, quiet=True)
+    after = {p.name: p.read_bytes() for p in folder.iterdir() if p.name != ".handover_staging"}
+    assert after == before  # no new state or ONNX without their progress row
