@@ -225,12 +225,14 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
     # state without their progress row
     staging = out_dir / ".handover_staging"
     shutil.rmtree(staging, ignore_errors=True)
-    exported = export_policy(engine.runner, staging, contract)
-    onnx_error = check_onnx_matches_torch(exported.onnx_path, engine.runner)
-    write_state(out_dir, state, optimizers if with_optimizer else None)
-    for path in (exported.onnx_path, exported.contract_path):
-        os.replace(path, out_dir / path.name)
-    shutil.rmtree(staging)
+    try:
+        exported = export_policy(engine.runner, staging, contract)
+        onnx_error = check_onnx_matches_torch(exported.onnx_path, engine.runner)
+        write_state(out_dir, state, optimizers if with_optimizer else None)
+        for path in (exported.onnx_path, exported.contract_path):
+            os.replace(path, out_dir / path.name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
 
     row = {
         "date_utc": relay["date_utc"],

@@ -178,5 +178,5 @@ def test_a_hand_over_whose_onnx_check_fails_leaves_the_relay_as_it_was(relay, tm
     monkeypatch.setattr(export, "check_onnx_matches_torch", mismatch)
     with pytest.raises(AssertionError, match="differ by 1"):
         handover(run_dir=relay["second"], out_dir=folder, evaluate=False, quiet=True)
-    after = {p.name: p.read_bytes() for p in folder.iterdir() if p.name != ".handover_staging"}
-    assert after == before  # no new state or ONNX without their progress row
+    after = {p.name: p.read_bytes() for p in folder.iterdir()}
+    assert after == before  # no new state or ONNX without their progress row, and no staging folder left
