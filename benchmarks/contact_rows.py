@@ -6,7 +6,8 @@
 
 Scenarios (``SkateSimulator`` alone, no env; PD targets at the crouch unless said):
 - ``standing``: the crouch at rest;
-- ``rolling``: pushed to 1.0 m/s (world w at 1 + 0.25 w m/s), wheels spun up to ω = v/R, as the physics tests;
+- ``rolling``: pushed to 1.0–1.75 m/s (``rolling_speeds``: evenly spread over the worlds), wheels spun up to
+  ω = v/R, as the physics tests;
 - ``fallen``: dropped lying on its side (trunk rolled 90° about x) and left to lie;
 - ``random``: from the crouch, PD targets redrawn every control step uniformly within ``--random-scale`` [rad] of
   the crouch (what random actions do to the env's robot): the robots fall, flail and lie; the capacity soak.
@@ -195,6 +196,16 @@ class SubstepSampler:
         self.rows.append(data.nefc.numpy()[: self.sim.num_worlds].copy())
 
 
+ROLLING_SPEED_RANGE = (1.0, 1.75)
+"""[m/s] slowest and fastest ``rolling`` start speed."""
+
+
+def rolling_speeds(num_worlds: int) -> np.ndarray:
+    """Start speeds of the ``rolling`` worlds [m/s], shape ``[world]``: evenly spread over ``ROLLING_SPEED_RANGE``,
+    whatever the world count (a step per world made world 4095 of 4096 start at 1024 m/s); one world: the slowest."""
+    return np.linspace(*ROLLING_SPEED_RANGE, num_worlds)
+
+
 def _reset(sim, scenario: str) -> None:
     """Put every world in the scenario's start state."""
     w = sim.num_worlds
@@ -205,7 +216,7 @@ def _reset(sim, scenario: str) -> None:
     lin_vel = np.zeros((w, 3))
     wheel_vel = np.zeros((w, 8))
     if scenario == "rolling":
-        speeds = 1.0 + 0.25 * np.arange(w)
+        speeds = rolling_speeds(w)
         lin_vel[:, 0] = speeds
         wheel_vel[:] = (speeds / sim.cfg.skate.wheel_radius)[:, None]
     elif scenario == "fallen":

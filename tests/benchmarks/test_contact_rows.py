@@ -3,6 +3,7 @@ random-target soak that the capacities must hold (issue 28)."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from benchmarks.contact_rows import (
@@ -10,6 +11,7 @@ from benchmarks.contact_rows import (
     flatten_trace,
     format_stages,
     format_summary,
+    rolling_speeds,
     run_contact_rows,
     run_scenario,
 )
@@ -21,6 +23,15 @@ from newton_skate.sim.simulator import SimConfig, SkateSimulator
 def test_flatten_trace_by_hand():
     trace = {"step": ((1.0, 2.0), {"collision": ((0.5,), {}), "solve": ((1.5, 0.5), {})})}
     assert flatten_trace(trace) == [("step", 3.0, 2), ("step/collision", 0.5, 1), ("step/solve", 2.0, 2)]
+
+
+def test_rolling_speeds_stay_in_the_band_at_any_world_count():
+    # 4 worlds: the speeds of the committed CPU results; 4096: a step per world gave world 4095 1024 m/s
+    assert rolling_speeds(4).tolist() == [1.0, 1.25, 1.5, 1.75]
+    assert rolling_speeds(1).tolist() == [1.0]
+    many = rolling_speeds(4096)
+    assert many.shape == (4096,) and many.min() == 1.0 and many.max() == 1.75
+    assert np.all(np.diff(many) > 0)
 
 
 def test_contact_rows_standing_and_rolling(tmp_path):
