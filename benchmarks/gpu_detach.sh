@@ -9,10 +9,13 @@
 #     waits until the job ends or S seconds (default 45) have passed, then copies into $OUT:
 #     - status_NAME.txt: running or its exit code, seconds since start, the last lines of its log;
 #     - the files the job wrote to its OUT that no earlier poll brought home (its finished tars);
-#     - snap_<run>.tar for each train.py run still going (under /tmp/ab_runs and /tmp/relay_runs): its latest
-#       checkpoint handed over without evaluation (`relay handover --no-eval`) into a copy of the relay folder it
-#       continues (state.pt, ONNX, progress row) with iterations.jsonl, as snapshots/<run>/...
-#     8 files come back at most: the job's files first, then as many snapshots as fit.
+#     - snap_<run>.tar for each train.py run still going (under /tmp/ab_runs and /tmp/relay_runs) whose latest
+#       checkpoint is newer than this job's start (runs of an earlier job are left alone): that checkpoint handed
+#       over without evaluation (`relay handover --no-eval`) into a copy of the relay folder it continues
+#       (state.pt, ONNX, progress row) with iterations.jsonl, as snapshots/<run>/...; the hand-overs of one poll
+#       run side by side (each starts python, torch and Newton: ~45 s, one after another five took ~225 s).
+#     8 files come back at most: the job's files first, then as many snapshots as fit (A/B runs, then relay runs,
+#     each in name order).
 #   Train with checkpoints to snapshot: gpu_ab.sh / gpu_relay.sh --save-interval 20.
 # Here: tar -xf snap_<run>.tar (snapshots/<run>/ holds a relay folder: `--resume snapshots/<run>`, or
 # `python -m newton_skate.relay evaluate snapshots/<run>`); the job's own files as its script says.
@@ -62,8 +65,10 @@ case "$action" in
     done < <(find "$job/out" -maxdepth 1 -type f ! -name '*.tmp' -printf '%T@ %p\n' | sort -n | cut -d' ' -f2-)
     snapshots=()
     if [ "$state" = running ]; then
-      for run in "$ab_runs"/*/* "$relay_runs"/*/*; do
-        [ -d "$run" ] && [ $slots -gt 0 ] || continue
+      started="$(cat "$job/started")"
+      arms=()
+      for run in "$ab_runs"/*/* "$relay_runs"/*/*; do  # globs expand sorted: the same runs win the slots each poll
+        [ -d "$run" ] && [ ${#arms[@]} -lt $slots ] || continue
         arm="$(basename "$run")"; gait="$(basename "$(dirname "$run")")"
         case "$run" in
           "$ab_runs"/*) final="ab_$arm.tar"; source="$ab_relays/$arm" ;;
@@ -74,18 +79,29 @@ case "$action" in
         ckpt="$(find "$run" -maxdepth 1 -name 'model_*.pt' ! -newermt "10 seconds ago" -printf '%T@ %p\n' \
                 | sort -n | tail -n 1 | cut -d' ' -f2-)"
         [ -n "$ckpt" ] || continue
+        # older than this job: a run an earlier job left behind (/tmp outlives jobs), not worth a hand-over
+        [ -n "$(find "$ckpt" -newermt "@$started")" ] || continue
         snap="$job/snapshots/$arm"; rm -rf "$snap"; mkdir -p "$snap"
         [ -f "$source/progress.csv" ] && cp -r "$source/." "$snap/"
-        if python3 -m newton_skate.relay handover --run "$run" --out "$snap" --checkpoint "$ckpt" --no-eval \
-             > "$job/snap_$arm.log" 2>&1; then
-          for f in iterations.jsonl config.json relay_chunk.json; do [ -f "$run/$f" ] && cp "$run/$f" "$snap/"; done
-          rm -f "$snap/optimizer.pt"
-          tar -cf "$out/snap_$arm.tar" -C "$job" "snapshots/$arm" && slots=$(( slots - 1 ))
-          snapshots+=("$arm@$(basename "$ckpt" .pt)")
-        else
-          snapshots+=("$arm: hand-over failed: $(tail -n 1 "$job/snap_$arm.log")")
-        fi
+        rm -f "$job/snap_$arm.result"
+        (  # in the background: the tar only after its hand-over succeeded; the result line for the status file
+          if python3 -m newton_skate.relay handover --run "$run" --out "$snap" --checkpoint "$ckpt" --no-eval \
+               > "$job/snap_$arm.log" 2>&1; then
+            for f in iterations.jsonl config.json relay_chunk.json; do [ -f "$run/$f" ] && cp "$run/$f" "$snap/"; done
+            rm -f "$snap/optimizer.pt"
+            if tar -cf "$out/snap_$arm.tar" -C "$job" "snapshots/$arm"; then
+              echo "$arm@$(basename "$ckpt" .pt)"
+            else
+              rm -f "$out/snap_$arm.tar"; echo "$arm: tar failed"
+            fi
+          else
+            echo "$arm: hand-over failed: $(tail -n 1 "$job/snap_$arm.log")"
+          fi > "$job/snap_$arm.result"
+        ) &
+        arms+=("$arm")
       done
+      wait
+      for arm in "${arms[@]}"; do snapshots+=("$(cat "$job/snap_$arm.result")"); done
     fi
     {
       echo "job $name: $state, $(( $(date +%s) - $(cat "$job/started") )) s since start"
