@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # The GPU evidence in one command on the lent machine (docs/dev/gpu.md), results flat in $OUT (or ./gpu_out):
 #   bash benchmarks/gpu_suite.sh issue28                 # = sweep28 stages soak28 big: issue 28's targets, ~10 min
+#   bash benchmarks/gpu_suite.sh issue28b                # = sweep28b soak28 big: what issue28 did not reach, ~11 min
+#                                                        #   (past one call: run it under gpu_detach.sh)
 #   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ~8 min on one H100, first compile included
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each
 #   bash benchmarks/gpu_suite.sh --tiny issue15          # the same parts at tiny sizes on the CPU (a typo check)
 #   bash benchmarks/gpu_suite.sh --pack-cache issue15    # also pack the Warp kernel cache into $OUT (free file slots)
 # Every part logs into one file, $OUT/<tag>_suite.log (tag = <gpu name>_<UTC date>), and writes its data as
-# <tag>_throughput.csv/.png (sweep: wheel models × worlds, bare-physics ceiling, humanoid, options), <tag>_soak.json,
+# <tag>_throughput.csv/.png (sweep: wheel models × worlds, bare-physics ceiling, humanoid, options; sweep28 and
+# sweep28b: <tag>_issue28[b]_throughput.csv), <tag>_soak.json,
 # <tag>_step_profile.json; a failing or timed-out part does not stop the next one. Each part has a hard time cap.
 # Warp kernel cache: WARP_CACHE_PATH=.warp_cache; parts in .warp_cache_parts/ (an earlier --pack-cache, carried
 # to the machine) are unpacked first, which saves most of the ~3 min first compile.
@@ -75,6 +78,9 @@ variants28=(
   "solver_iterations=3 ls_iterations=5 train_iterations=0"
   "ground_contacts=wheels train_iterations=0"
 )
+# the variants sweep28 did not reach on 2026-12-24 (its budget ran out after two: each 16384-world build is ~65 s);
+# the full list in --tiny too, so that the CPU run checks these strings
+variants28b=("${variants28[@]:2}")
 if [ "$tiny" = 1 ]; then
   variants28=("nconmax=144 njmax=766 train_iterations=0" "cone=elliptic train_iterations=0")
   variants=("solver_iterations=10 ls_iterations=20 train_iterations=0" "ground_contacts=wheels train_iterations=0"
@@ -86,6 +92,7 @@ parts=()
 for part in "$@"; do
   if [ "$part" = issue15 ]; then parts+=(sweep graph soak)
   elif [ "$part" = issue28 ]; then parts+=(sweep28 stages soak28 big)
+  elif [ "$part" = issue28b ]; then parts+=(sweep28b soak28 big)
   else parts+=("$part"); fi
 done
 i=0
@@ -129,6 +136,22 @@ while [ $i -lt ${#parts[@]} ]; do
         --tag "${tag}_issue28" --out-dir "$out"
       rc=$?
       run 20 python3 -m benchmarks.throughput --from-csv "$out/${tag}_issue28_throughput.csv" --figure-worlds \
+        "$([ "$tiny" = 1 ] && echo 4 || echo 16384)" ;;
+    sweep28b)
+      # the rest of sweep28, priority order (a cut budget drops the tail): at 16384 worlds slices:9 the env default
+      # row (the variants' reference; no training, no ceiling: sweep28 has them), the remaining variants, then
+      # slices:1 and slices:15 (cost ratio). ~70 s a configuration: no new one after 4.7 min, ~6 min in all
+      if [ "$tiny" = 1 ]; then
+        sizes=(--worlds 4 --figure-worlds 4 --wheel-models slices:9 slices:1 slices:15 --env-steps 2 --warmup 1
+               --stats-steps 1 --train-iterations 0)
+      else
+        sizes=(--worlds 16384 --figure-worlds 16384 --wheel-models slices:9 slices:1 slices:15 --env-steps 100
+               --warmup 10 --stats-steps 5 --train-iterations 0 --max-minutes 4.7 --variants-max-minutes 3.0)
+      fi
+      run 370 python3 -m benchmarks.throughput ${dev[@]+"${dev[@]}"} "${sizes[@]}" --variants "${variants28b[@]}" \
+        --tag "${tag}_issue28b" --out-dir "$out"
+      rc=$?
+      run 20 python3 -m benchmarks.throughput --from-csv "$out/${tag}_issue28b_throughput.csv" --figure-worlds \
         "$([ "$tiny" = 1 ] && echo 4 || echo 16384)" ;;
     stages)
       # MuJoCo Warp's per-stage times on the GPU (CUDA events in a captured control step) with contacts / rows per
