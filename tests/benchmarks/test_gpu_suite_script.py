@@ -1,0 +1,50 @@
+"""benchmarks/gpu_suite.sh turns a preset into its parts' benchmark commands (python3 replaced by a recorder,
+nvidia-smi by a stand-in that names a GPU)."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+from .python3_recorder import install_python3_recorder, recorded_calls
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def run_suite(tmp_path: Path, *parts: str) -> list[list[str]]:
+    """Run gpu_suite.sh (the GPU path) in ``tmp_path``; return the recorded python3 calls."""
+    bin_dir, calls = install_python3_recorder(tmp_path)
+    smi = bin_dir / "nvidia-smi"
+    smi.write_text("#!/bin/sh\necho 'NVIDIA H200'\n")
+    smi.chmod(0o755)
+    env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "OUT": str(tmp_path / "out")}
+    result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_suite.sh"), *parts], capture_output=True,
+                            text=True, env=env, cwd=tmp_path, timeout=60)
+    assert result.returncode == 0, result.stderr
+    return recorded_calls(calls)
+
+
+def values(call: list[str], name: str) -> list[str]:
+    """The words after ``name`` up to the next flag."""
+    start = call.index(name) + 1
+    end = next((i for i in range(start, len(call)) if call[i].startswith("--")), len(call))
+    return call[start:end]
+
+
+def test_issue28b_measures_what_sweep28_did_not_reach(tmp_path):
+    calls = run_suite(tmp_path, "issue28b")
+    modules = [(call[1], values(call, "--tag")[0].rsplit("_", 1)[-1] if "--tag" in call else "from-csv")
+               for call in calls]
+    assert modules == [("benchmarks.throughput", "issue28b"), ("benchmarks.throughput", "from-csv"),
+                       ("benchmarks.soak", "issue28"), ("benchmarks.throughput", "big")]
+    sweep = calls[0]
+    # the default row first (the variants' reference), the three variants, then slices:1 / slices:15 (deferred)
+    assert values(sweep, "--worlds") == ["16384"] and values(sweep, "--figure-worlds") == ["16384"]
+    assert values(sweep, "--wheel-models") == ["slices:9", "slices:1", "slices:15"]
+    assert values(sweep, "--variants") == ["cone=elliptic train_iterations=0",
+                                           "solver_iterations=3 ls_iterations=5 train_iterations=0",
+                                           "ground_contacts=wheels train_iterations=0"]
+    # no training and no ceiling rows (sweep28 has them); the last configuration starts early enough for ~6 min
+    assert values(sweep, "--train-iterations") == ["0"] and "--ceiling" not in sweep
+    assert float(values(sweep, "--max-minutes")[0]) <= 5.0
+    assert values(calls[1], "--from-csv")[0].endswith("_issue28b_throughput.csv")
