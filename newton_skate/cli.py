@@ -257,12 +257,17 @@ def one_line_parse_errors(flags: Sequence[str] = ()):
 
 def dataclass_flags(cls) -> list[str]:
     """The ``--flags`` of dataclass ``cls``'s fields, nested dataclasses flattened (tyro's ``OmitArgPrefixes``)."""
+    import typing
+
+    hints = typing.get_type_hints(cls, include_extras=True)
     flags = []
     for f in dataclasses.fields(cls):
         if f.default_factory is not dataclasses.MISSING and dataclasses.is_dataclass(f.default_factory):
             flags += dataclass_flags(f.default_factory)
         else:
-            flags.append("--" + f.name.replace("_", "-"))
+            # a field renamed with tyro.conf.arg(name=...) is that flag (``overrides`` is ``--set``)
+            renamed = [m.name for m in getattr(hints.get(f.name), "__metadata__", ()) if getattr(m, "name", None)]
+            flags.append("--" + (renamed[0] if renamed else f.name).replace("_", "-"))
             if isinstance(f.default, bool):  # tyro's flag pair
                 flags.append("--no-" + f.name.replace("_", "-"))
     return flags
@@ -298,6 +303,8 @@ def parse_error_message(event, *, flags: Sequence[str] = ()) -> str | None:
         path_flags = [f for f in flags if f.endswith("path")]
         if not given and files and path_flags:  # `usd inspect missing.usda`: a file is passed with its flag
             guess = f" (pass a file with {path_flags[0]}: {path_flags[0]} {files[0]})"
+        if not given and "--set" in flags and all("=" in t for t in event.tokens):  # `--set a=1 b=2`
+            guess = f" (each KEY=VALUE needs its own --set: --set {' --set '.join(event.tokens)})"
         return f"unrecognized {what}{'s' if len(words) > 1 else ''} {' '.join(words)}{guess}; {help_hint}"
     if isinstance(event, _errors.MissingArgs):
         names = [a.arg.display_name() for a in event.missing_arguments]

@@ -113,6 +113,10 @@ def _cases(p: dict[str, Path]) -> dict[str, tuple[str, list[str], str]]:
         "train mistyped flag": ("train.py", [*train, "--num-env", "3"],
                                 "unrecognized option --num-env (did you mean --num-envs?);"),
         "train missing gait": ("train.py", ["--log-root", out], "missing --gait (required)"),
+        "train two overrides after one --set": ("train.py", [*train, "--set", "env.task_reward_gain=3",
+                                                             "ppo.learning_rate=1e-4"],
+                                                "unrecognized argument ppo.learning_rate=1e-4 (each KEY=VALUE needs "
+                                                "its own --set: --set ppo.learning_rate=1e-4)"),
         "train non-integer": ("train.py", [*train, "--num-envs", "four"], "--num-envs 'four': expected an integer"),
         "train non-number": ("train.py", [*train, "--disc-lr", "fast"], "--disc-lr 'fast': expected a number"),
         "evaluate truncated checkpoint": ("evaluate.py", [*evaluate, "--checkpoint", str(p["truncated"])],
