@@ -203,7 +203,12 @@ def build_model(
     scene = newton.ModelBuilder()
     newton.solvers.SolverMuJoCo.register_custom_attributes(scene)
     scene.replicate(robot, num_worlds)
-    ground_cfg = newton.ModelBuilder.ShapeConfig(mu=ground_friction, gap=0.0, margin=0.0)
-    scene.add_ground_plane(cfg=ground_cfg)
+    # The ground goes in through replicate (one copy, global world) rather than scene.add_ground_plane: adding a
+    # shape after replicate turns the replicated per-shape arrays back into Python lists that finalize then
+    # converts again (seconds at 8192 worlds). Same shape at the same index either way.
+    ground = newton.ModelBuilder()
+    newton.solvers.SolverMuJoCo.register_custom_attributes(ground)
+    ground.add_ground_plane(cfg=newton.ModelBuilder.ShapeConfig(mu=ground_friction, gap=0.0, margin=0.0))
+    scene.replicate(ground, 1, separate_worlds=False)
     model = scene.finalize(device=device or wp.get_preferred_device())
     return model, layout
