@@ -55,13 +55,17 @@ class BuildProfileArgs:
     """Time the build stages of the env (or the simulator alone) at several world counts."""
 
     worlds: tuple[int, ...] = (4096,)
+    """World counts to build, one after another (each build is timed on its own)."""
     wheel_model: str = "slices:9"
+    """Wheel collision model of the asset (``slices:N``, ``sphere``, ...)."""
     device: str | None = None
+    """Warp device (``cpu``, ``cuda:0``); None: Warp's preferred device."""
     env: bool = True
     """Build the whole ``SkateEnv`` (what ``benchmarks.throughput`` times as ``build_s``); False: the simulator."""
     cprofile: int = 0
     """Print this many cProfile rows (cumulative) of the last world count's build; 0: no cProfile."""
     out_dir: Path = Path("benchmarks/results")
+    """Folder of the JSON written with ``--tag``."""
     tag: str | None = None
     """Write ``<out-dir>/<tag>_build_profile.json``; None: print only."""
 
@@ -185,4 +189,4 @@ def main(args: BuildProfileArgs) -> list[dict]:
 
 
 if __name__ == "__main__":
-    main(tyro.cli(BuildProfileArgs))
+    main(tyro.cli(BuildProfileArgs, prog="python -m benchmarks.build_profile"))
