@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU evidence in one command on the lent machine (docs/dev/gpu.md), results flat in $OUT (or ./gpu_out):
 #   bash benchmarks/gpu_suite.sh issue28                 # = sweep28 stages soak28 big: issue 28's targets, ~10 min
-#   bash benchmarks/gpu_suite.sh issue28b                # = sweep28b soak28 big: what issue28 did not reach, ~11 min
+#   bash benchmarks/gpu_suite.sh issue28b                # = sweep28b soak28 big stages: what issue28 did not reach, ~13 min
 #                                                        #   (past one call: run it under gpu_detach.sh)
 #   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ~8 min on one H100, first compile included
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
@@ -92,7 +92,7 @@ parts=()
 for part in "$@"; do
   if [ "$part" = issue15 ]; then parts+=(sweep graph soak)
   elif [ "$part" = issue28 ]; then parts+=(sweep28 stages soak28 big)
-  elif [ "$part" = issue28b ]; then parts+=(sweep28b soak28 big)
+  elif [ "$part" = issue28b ]; then parts+=(sweep28b soak28 big stages)  # stages again: its rolling rows were wrong
   else parts+=("$part"); fi
 done
 i=0

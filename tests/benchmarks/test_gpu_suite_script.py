@@ -36,7 +36,8 @@ def test_issue28b_measures_what_sweep28_did_not_reach(tmp_path):
     modules = [(call[1], values(call, "--tag")[0].rsplit("_", 1)[-1] if "--tag" in call else "from-csv")
                for call in calls]
     assert modules == [("benchmarks.throughput", "issue28b"), ("benchmarks.throughput", "from-csv"),
-                       ("benchmarks.soak", "issue28"), ("benchmarks.throughput", "big")]
+                       ("benchmarks.soak", "issue28"), ("benchmarks.throughput", "big"),
+                       ("benchmarks.contact_rows", "issue28")]
     sweep = calls[0]
     # the default row first (the variants' reference), the three variants, then slices:1 / slices:15 (deferred)
     assert values(sweep, "--worlds") == ["16384"] and values(sweep, "--figure-worlds") == ["16384"]
