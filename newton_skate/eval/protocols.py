@@ -140,6 +140,10 @@ def _group_stats(traces: Traces, rows: np.ndarray, window: np.ndarray) -> dict:
     duration = metrics.survival_time(first, traces.num_steps, traces.dt)
     speed_per_trial = [metrics.masked_mean(d["v_filtered"][i], mask[i]) for i in range(len(rows))]
     lateral = [metrics.oscillation(d["foot_lateral"][i][mask[i]], traces.dt) for i in range(len(rows))]
+    # a pump keeps both skates down, Push Glide switches between them: the window's stance shares tell them apart
+    # (trials with no sample in the window leave them out: an empty series would read as 0 % single support)
+    support = [metrics.single_support(d["left_contact"][i][mask[i]], d["right_contact"][i][mask[i]], traces.dt)
+               for i in range(len(rows)) if mask[i].any()]
     return {
         "trials": int(len(rows)),
         # such a trial adds nothing to the window statistics below (NaN when no trial reached the window)
@@ -158,6 +162,9 @@ def _group_stats(traces: Traces, rows: np.ndarray, window: np.ndarray) -> dict:
             "amplitude": metrics.summary(np.array([o["amplitude"] for o in lateral])),
             "mean": metrics.summary(np.array([o["mean"] for o in lateral])),
         },
+        "single_support_fraction": metrics.summary(np.array([p["fraction"] for p in support])),
+        "double_support_fraction": metrics.summary(np.array([p["double_support_fraction"] for p in support])),
+        "alternation": metrics.summary(np.array([p["alternation"] for p in support])),
         "termination_reasons": {str(int(r)): int(np.sum(traces.termination_reason[rows] == r))
                                 for r in np.unique(traces.termination_reason[rows]) if r != 0},
     }

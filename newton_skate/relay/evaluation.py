@@ -74,6 +74,8 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
             "moving": stats["moving"],
             "speed_trend": stats["speed_trend"]["mean"],
             "coasting": stats["coasting"],
+            "single_support_fraction": stats["single_support_fraction"]["mean"],
+            "double_support_fraction": stats["double_support_fraction"]["mean"],
         }
     return {"per_command": per_command, "trials": trials, "time_scale": time_scale, "horizon_s": plan.duration,
             "not_moving": result["not_moving"], "wall_s": time.perf_counter() - start, "engine": engine}
@@ -93,6 +95,9 @@ def evaluation_columns(gait: str, evaluation: dict) -> dict[str, float]:
         row[f"eval_speed_{key}"] = stats["mean_speed"] if stats["mean_speed"] is not None else math.nan
         row[f"eval_distance_m_{key}"] = stats["travel_distance_m"]
         row[f"eval_speed_trend_{key}"] = stats["speed_trend"]
+        # Push Glide alternates single supports; a pump or a glide keeps both skates down (double support ~1)
+        row[f"eval_single_support_{key}"] = stats["single_support_fraction"]
+        row[f"eval_double_support_{key}"] = stats["double_support_fraction"]
     # a standing robot completes Pump trials and has e_v = v_cmd: the flag says whether it moved at all
     row["eval_moving_commands"] = sum(bool(stats["moving"]) for stats in evaluation["per_command"].values())
     row["eval_not_moving"] = int(evaluation["not_moving"])

@@ -112,6 +112,11 @@ def test_push_velocity_reduction_has_closed_form_metrics():
     assert first["foot_separation"]["mean"]["mean"] == pytest.approx(SEPARATION, abs=2e-3)
     assert m["per_command"]["0.50"]["completion_rate"] == 1.0
     assert first["termination_reasons"] == {"3": 1}
+    # the synthetic skates alternate: single support throughout the window; the trial that fell before the window
+    # is left out (counted as an empty series it would halve the mean)
+    for c in m["per_command"].values():
+        assert c["single_support_fraction"]["mean"] == 1.0 and c["double_support_fraction"]["mean"] == 0.0
+        assert c["alternation"]["mean"] == 1.0
 
 
 def test_push_support_reduction_finds_alternating_single_support():

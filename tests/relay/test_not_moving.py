@@ -32,3 +32,6 @@ def test_a_zero_action_policy_is_flagged_as_not_moving(gait):
     assert row["eval_not_moving"] == 1 and row["eval_moving_commands"] == 0
     assert "eval_speed_0.30" in row and "eval_distance_m_0.30" in row
     assert row["eval_coasting_commands"] == 0 and math.isfinite(row["eval_speed_trend_0.30"])
+    # a robot standing on both skates: no single support at any command, double support nearly throughout
+    assert all(row[f"eval_single_support_{key}"] == 0.0 for key in per_command)
+    assert all(row[f"eval_double_support_{key}"] > 0.9 for key in per_command)
