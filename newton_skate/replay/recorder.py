@@ -4,7 +4,10 @@ Newton ships ``ViewerRerun``, but it always opens a live viewer (a web server or
 besides ``record_to_rrd``, which a headless training/CI machine cannot do; so we log with rerun-sdk
 directly: each body's geometry once as a static mesh (from the Newton model, so what you see is what is
 simulated, with the rounded visual wheels instead of their collision slices), then per frame one
-``Transform3D`` per body, ground-contact points, and time-series plots.
+``Transform3D`` per body, ground-contact points, and time-series plots. Body poses and plot values are buffered
+and sent as columns (``send_columns``) every ``FLUSH_FRAMES`` frames and at ``close``: one message per entity and
+batch instead of one per entity and frame, ~10× smaller files (a 20 s evaluation trial: ~17 MB logged frame by
+frame). Contact points, a varying number per frame, are logged per frame.
 
 Entity layout: ``world_<w>/bodies/<body>``, ``world_<w>/contacts``, ``plots/world_<w>/<signal>``.
 """
@@ -26,6 +29,10 @@ if TYPE_CHECKING:  # the simulator records through this module: its layout is on
 _BODY_COLOR = (170, 175, 185)
 _WHEEL_COLOR = (230, 140, 30)
 _CONTACT_COLOR = (220, 30, 30)
+
+FLUSH_FRAMES = 250
+"""Frames buffered before their poses and plot values are sent (5 s at 50 Hz): bounds what an interrupted run
+that is not closed would lose and the memory the buffer holds."""
 
 _OPEN_RECORDERS: weakref.WeakSet = weakref.WeakSet()
 """Recorders not closed yet: ``close_open_recorders`` ends them when a run is interrupted or fails."""
@@ -116,6 +123,9 @@ class SkateRecorder:
         self.stream = rr.RecordingStream(app_id)
         self.stream.save(str(self.path))
         self.closed = False
+        self._times: list[float] = []
+        self._poses: list[np.ndarray] = []  # per frame: [worlds, bodies, 7]
+        self._scalars: dict[str, list[tuple[int, float]]] = {}  # entity → (frame in the buffer, value)
         _OPEN_RECORDERS.add(self)
         self.stream.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._log_ground()
@@ -177,19 +187,39 @@ class SkateRecorder:
         rr = self._rr
         self.stream.set_time("time", duration=time)
         per_world = self.layout.bodies_per_world
+        frame = len(self._times)
+        self._times.append(float(time))
+        poses = np.stack([np.asarray(body_q[w * per_world:(w + 1) * per_world], dtype=np.float64)
+                          for w in self.worlds])
+        poses[:, :, 1] += (np.arange(len(self.worlds)) * self.spacing)[:, None]  # worlds side by side along y
+        self._poses.append(poses)
         for i, world in enumerate(self.worlds):
-            offset = np.array([0.0, i * self.spacing, 0.0])
-            for local_body, name in enumerate(self.layout.body_names):
-                pose = body_q[world * per_world + local_body]
-                self.stream.log(
-                    f"world_{world}/bodies/{name}",
-                    rr.Transform3D(translation=pose[:3] + offset, quaternion=rr.Quaternion(xyzw=pose[3:7])),
-                )
             if contact_points is not None and world in contact_points:
-                points = np.asarray(contact_points[world]).reshape(-1, 3) + offset
+                points = np.asarray(contact_points[world]).reshape(-1, 3) + np.array([0.0, i * self.spacing, 0.0])
                 self.stream.log(f"world_{world}/contacts", rr.Points3D(points, colors=_CONTACT_COLOR, radii=0.006))
             for key, value in (scalars or {}).get(world, {}).items():
-                self.stream.log(f"plots/world_{world}/{key}", rr.Scalars(float(value)))
+                self._scalars.setdefault(f"plots/world_{world}/{key}", []).append((frame, float(value)))
+        if len(self._times) >= FLUSH_FRAMES:
+            self._flush_columns()
+
+    def _flush_columns(self) -> None:
+        """Send the buffered poses and plot values as columns, one message per entity."""
+        if not self._times:
+            return
+        rr = self._rr
+        times = np.asarray(self._times)
+        poses = np.stack(self._poses)  # [frame, world, body, 7]
+        for i, world in enumerate(self.worlds):
+            for local_body, name in enumerate(self.layout.body_names):
+                pose = poses[:, i, local_body]
+                self.stream.send_columns(
+                    f"world_{world}/bodies/{name}", indexes=[rr.TimeColumn("time", duration=times)],
+                    columns=rr.Transform3D.columns(translation=pose[:, :3], quaternion=pose[:, 3:7]))
+        for entity, values in self._scalars.items():
+            frames = np.array([f for f, _ in values])
+            self.stream.send_columns(entity, indexes=[rr.TimeColumn("time", duration=times[frames])],
+                                     columns=rr.Scalars.columns(scalars=np.array([v for _, v in values])))
+        self._times, self._poses, self._scalars = [], [], {}
 
     def close(self) -> None:
         """Flush and close the .rrd file (a second call does nothing)."""
@@ -197,6 +227,7 @@ class SkateRecorder:
             return
         self.closed = True
         _OPEN_RECORDERS.discard(self)
+        self._flush_columns()
         self.stream.flush()
         self.stream.disconnect()
 
