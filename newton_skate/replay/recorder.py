@@ -6,8 +6,8 @@ directly: each body's geometry once as a static mesh (from the Newton model, so 
 simulated, with the rounded visual wheels instead of their collision slices), then per frame one
 ``Transform3D`` per body, ground-contact points, and time-series plots. Body poses and plot values are buffered
 and sent as columns (``send_columns``) every ``FLUSH_FRAMES`` frames and at ``close``: one message per entity and
-batch instead of one per entity and frame, ~10× smaller files (a 20 s evaluation trial: ~17 MB logged frame by
-frame). Contact points, a varying number per frame, are logged per frame.
+batch instead of one per entity and frame: 10 s of an evaluation trial took 8.6 MB logged frame by frame and
+1.0 MB this way. Contact points, a varying number per frame, are logged per frame.
 
 Entity layout: ``world_<w>/bodies/<body>``, ``world_<w>/contacts``, ``plots/world_<w>/<signal>``.
 """
