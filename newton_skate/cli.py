@@ -30,6 +30,7 @@ import signal
 import sys
 import tempfile
 import time
+import typing
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -257,8 +258,6 @@ def one_line_parse_errors(flags: Sequence[str] = ()):
 
 def dataclass_flags(cls) -> list[str]:
     """The ``--flags`` of dataclass ``cls``'s fields, nested dataclasses flattened (tyro's ``OmitArgPrefixes``)."""
-    import typing
-
     hints = typing.get_type_hints(cls, include_extras=True)
     flags = []
     for f in dataclasses.fields(cls):
@@ -267,9 +266,10 @@ def dataclass_flags(cls) -> list[str]:
         else:
             # a field renamed with tyro.conf.arg(name=...) is that flag (``overrides`` is ``--set``)
             renamed = [m.name for m in getattr(hints.get(f.name), "__metadata__", ()) if getattr(m, "name", None)]
-            flags.append("--" + (renamed[0] if renamed else f.name).replace("_", "-"))
+            flag = (renamed[0] if renamed else f.name).replace("_", "-")
+            flags.append("--" + flag)
             if isinstance(f.default, bool):  # tyro's flag pair
-                flags.append("--no-" + f.name.replace("_", "-"))
+                flags.append("--no-" + flag)
     return flags
 
 
