@@ -7,6 +7,9 @@ and ``docs/figures/motion_speed_<gait>.png``:
   against the training command distribution of the gait (``tasks/``, ``kernels/commands.py``): Pump Glide's
   12 s profile is 0 for ``start_hold + stop_hold`` = 5 s and ``U[0.2, 0.7]`` m/s for 7 s; Push Glide's command
   is ``U[0, 2]`` m/s. Also the fraction of standing frames and the widest gap between covered speeds.
+- **Stance**: single support (one foot key point more than ``FOOT_CLEARANCE`` above its lowest height), both
+  feet down, both lifted, and support-leg switches per minute (``foot_support``): what a policy imitating the
+  reference would show in the evaluation's stance shares.
 - **Feature statistics**: mean and standard deviation of each of the 60 AMP frame values (``kernels/amp.py``).
 - **Separability**: a small MLP classifier (300 → 128 → 128 → 1, ELU, inputs z-scored with the training
   statistics, Adam, binary cross-entropy) is trained on windows of two sets and scored on held-out windows
@@ -38,6 +41,11 @@ from newton_skate.robot import t1
 
 STANDING_SPEED = 0.05
 """Frames slower than this count as standing [m/s]."""
+FOOT_CLEARANCE = 0.01
+"""A foot key point this far above its lowest height in the dataset counts as lifted [m]: 1 cm clears the wheels
+of the ground, so the share is comparable with the env's contact-force stance shares (`eval_single_support_<v>`)."""
+LEFT_FOOT, RIGHT_FOOT = 2, 3
+"""Rows of the feet in ``key_points_w`` (L hand, R hand, L foot, R foot: ``kernels/amp.py``)."""
 
 
 def amp_feature_names() -> list[str]:
@@ -204,6 +212,30 @@ def crouch_separability(windows: np.ndarray, crouch: np.ndarray, s: ProbeSetting
     return separation_scores(logits[: held_ref.sum()], logits[held_ref.sum():])
 
 
+def foot_support(key_points_w: np.ndarray, speed: np.ndarray, segment_ids: np.ndarray, fps: float,
+                 clearance: float = FOOT_CLEARANCE) -> dict[str, float]:
+    """Stance of the reference from its foot heights: the share of frames with one foot lifted (single support),
+    both down, both lifted, the single-support share of moving frames (``|speed| >= STANDING_SPEED``), and the
+    support-leg switches (the lifted foot changing sides, within a segment) per minute."""
+    feet_z = key_points_w[:, [LEFT_FOOT, RIGHT_FOOT], 2]
+    lifted = feet_z - feet_z.min(axis=0) > clearance
+    single = lifted[:, 0] ^ lifted[:, 1]
+    moving = np.abs(speed) >= STANDING_SPEED
+    switches = 0
+    for g in np.unique(segment_ids):
+        rows = (segment_ids == g) & single
+        lifted_side = lifted[rows, 1].astype(int)
+        switches += int(np.count_nonzero(np.diff(lifted_side)))
+    return {
+        "clearance_m": clearance,
+        "single_support_fraction": float(single.mean()),
+        "double_support_fraction": float((~lifted).all(axis=1).mean()),
+        "flight_fraction": float(lifted.all(axis=1).mean()),
+        "single_support_fraction_moving": float(single[moving].mean()) if moving.any() else 0.0,
+        "switches_per_minute": switches / (len(single) / fps / 60.0),
+    }
+
+
 def dataset_stats(gait: str, path: str | Path | None = None, *, crouch: np.ndarray | None = None,
                   probe: ProbeSettings | None = None) -> dict:
     """Measure one dataset file (module docstring); ``crouch`` are rollout windows (None: skip that probe)."""
@@ -216,6 +248,7 @@ def dataset_stats(gait: str, path: str | Path | None = None, *, crouch: np.ndarr
         frames, windows = data["amp_frames"], data["amp_windows"]
         window_end, segment_ids = data["window_end"], data["segment_ids"]
         fps = float(data["fps"])
+        support = foot_support(data["key_points_w"].astype(np.float64), speed, segment_ids, fps)
     low, high = GAITS[gait]().commands.lin_vel_x
     width = GAITS[gait].speed_bin_width
     edges = np.round(np.arange(-width, high + 2.0 * width - 1e-9, width) - 0.5 * width, 6)
@@ -234,6 +267,7 @@ def dataset_stats(gait: str, path: str | Path | None = None, *, crouch: np.ndarr
             "bin_edges": edges.tolist(), "dataset_fraction": (counts / counts.sum()).tolist(),
             "command_fraction": command_speed_distribution(gait, edges).tolist(),
         },
+        "support": support,
         "features": {n: {"mean": float(m), "std": float(s)}
                      for n, m, s in zip(names, frames.mean(0), frames.std(0), strict=True)},
         "probe": asdict(probe),
@@ -268,6 +302,12 @@ def format_stats(report: dict) -> str:
     edges = sp["bin_edges"]
     for k, (d, c) in enumerate(zip(sp["dataset_fraction"], sp["command_fraction"], strict=True)):
         lines.append(f"| {edges[k]:.3f} – {edges[k + 1]:.3f} | {100 * d:.1f} | {100 * c:.1f} |")
+    st = report["support"]
+    lines += ["", f"## Stance (a foot more than {100 * st['clearance_m']:g} cm above its lowest height is lifted)", "",
+              f"- single support {100 * st['single_support_fraction']:.1f} % of frames "
+              f"({100 * st['single_support_fraction_moving']:.1f} % of moving frames), both feet down "
+              f"{100 * st['double_support_fraction']:.1f} %, both lifted {100 * st['flight_fraction']:.1f} %",
+              f"- support-leg switches: {st['switches_per_minute']:.1f} per minute"]
     lines += ["", "## Separability (held-out accuracy / ROC AUC of a small classifier; 0.5 = chance)", ""]
     blocks = f"{report['probe']['block_frames']}-frame blocks, {report['probe']['folds']} folds"
     for key, label in (("self_separability", f"half A vs half B of the dataset ({blocks})"),

@@ -16,6 +16,7 @@ from newton_skate.motion.stats import (
     command_speed_distribution,
     crouch_separability,
     crouch_windows,
+    foot_support,
     largest_speed_gap,
     self_separability,
     separation_scores,
@@ -30,6 +31,28 @@ def tiny_dataset(tmp_path_factory):
     profile = SpeedProfile(plateaus=((0.0, 1.0), (0.4, 1.0), (0.0, 1.0)), accel=0.5)
     motion, report = process_clip(synthesize_pump_session(PumpSessionParams(profile=profile)))
     return save_dataset(motion, tmp_path_factory.mktemp("stats") / "pump_glide.npz", gait="pump", report=report)
+
+
+def test_foot_support_counts_lifted_feet_and_switches_per_segment():
+    """100 frames at 50 Hz in two segments: the left foot lifted 2 cm in frames 10-19, the right in 30-39 (one
+    switch), the left again in 60-69 of the second segment (no switch: a new segment), both lifted in 80-84;
+    the first 50 frames move, the rest stand."""
+    fps, n = 50.0, 100
+    key_points = np.zeros((n, 4, 3))
+    key_points[:, 2:, 2] = 0.03  # feet at wheel height; the hands' rows are not read
+    key_points[10:20, 2, 2] += 0.02
+    key_points[30:40, 3, 2] += 0.02
+    key_points[60:70, 2, 2] += 0.02
+    key_points[80:85, 2:, 2] += 0.02
+    key_points[40:45, 3, 2] += 0.005  # below the clearance: still down
+    speed = np.where(np.arange(n) < 50, 0.5, 0.0)
+    segments = np.repeat([0, 1], 50)
+    s = foot_support(key_points, speed, segments, fps)
+    assert s["single_support_fraction"] == pytest.approx(0.30)
+    assert s["flight_fraction"] == pytest.approx(0.05)
+    assert s["double_support_fraction"] == pytest.approx(0.65)
+    assert s["single_support_fraction_moving"] == pytest.approx(20 / 50)
+    assert s["switches_per_minute"] == pytest.approx(1 / (n / fps / 60.0))
 
 
 def test_command_distribution_matches_the_task_configs():
@@ -84,6 +107,7 @@ def test_write_stats_report_on_cpu(tiny_dataset, tmp_path):
     with np.load(tiny_dataset) as data:
         standing = np.repeat(data["amp_windows"][:1], 200, axis=0)  # a frozen pose: clearly not the clip
     paths = write_stats("pump", dataset=tiny_dataset, out_dir=tmp_path, rollout_steps=0, probe=FAST_PROBE)
+    assert "## Stance" in paths[1].read_text()
     assert [p.name for p in paths] == ["motion_stats_pump.json", "motion_stats_pump.md", "motion_speed_pump.png"]
     report = json.loads(paths[0].read_text())
     assert list(report["features"]) == amp_feature_names() and len(report["features"]) == 60
