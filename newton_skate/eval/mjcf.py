@@ -7,7 +7,7 @@ about the foot's +y axis. Same inertias (``principal_inertia``), joint limits, a
 damping/armature, and contact setup: robot links and wheels collide with the ground only (no self-collision),
 ground friction 0.1, wheel 0.8 (MuJoCo takes the max of a pair), links 0.6, condim 3, no torsional/rolling
 friction on the wheels; 200 Hz implicitfast, pyramidal cone, Newton solver with 10 / 20 (line-search)
-iterations (the Newton env caps them at 5 / 10, ``SimConfig``; both stop once converged, which a standing or
+iterations (the Newton env caps them at 3 / 5, ``SimConfig``; both stop once converged, which a standing or
 gliding robot is within 3 iterations).
 
 Wheel collision models: ``slices:N`` = N cylinders following the sphere band (``SkateParams.wheel_slices``),

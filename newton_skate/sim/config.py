@@ -133,12 +133,13 @@ class SimConfig:
     """[s] 200 Hz."""
     decimation: int = 4
     """Physics steps per control step (50 Hz control)."""
-    solver_iterations: int = 5
-    """MuJoCo solver iterations (upper bound: the solver stops earlier once ``tolerance`` is met). 5, not mjlab's
-    10: the physics tests' numbers are identical (benchmarks/README.md) and the env step is 1.23× faster on an H200
-    (a standing or gliding robot converges in < 3 iterations; the cap binds only in falls)."""
-    ls_iterations: int = 10
-    """Line-search iterations per solver iteration (upper bound; 10, not 20, with ``solver_iterations``)."""
+    solver_iterations: int = 3
+    """MuJoCo solver iterations (upper bound: the solver stops earlier once ``tolerance`` is met). 3, not mjlab's
+    10: the physics tests' numbers are unchanged (benchmarks/README.md) and the env step is faster on an H200 (10 → 5:
+    1.23×, 2026-12-15; 5 → 3: 1.15× at 16384 worlds, 2026-12-24). A standing or gliding robot converges in < 3
+    iterations; the cap binds only in falls and chaotic contact."""
+    ls_iterations: int = 5
+    """Line-search iterations per solver iteration (upper bound; 5, not 20, with ``solver_iterations``)."""
     cone: str = "pyramidal"
     """Friction cone, ``pyramidal`` or ``elliptic``."""
     solver: str = "newton"

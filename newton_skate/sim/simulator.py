@@ -7,8 +7,8 @@ arrays in our order (``SimBuffers``) that the env kernels read and torch views a
 
 Choices (measured on CPU, see the issue note and ``benchmarks/``):
 - 200 Hz physics, decimation 4 → 50 Hz control (the paper's rate).
-- MuJoCo Warp, Newton solver, pyramidal cone, implicitfast, 10 iterations / 20 line-search iterations
-  (mjlab's locomotion settings); the wheels' rolling tests pass with these.
+- MuJoCo Warp, Newton solver, pyramidal cone, implicitfast; iteration caps 3 / 5 (solver / line search; mjlab's
+  are 10 / 20): the physics tests' numbers are unchanged with them (``SimConfig.solver_iterations``).
 - Capacities (issue 28): MuJoCo Warp pools contacts over worlds (``nconmax × W``) but limits constraint rows per
   world (``njmax``). ``njmax`` = rows per contact × ``contact_bound`` (the most ground contacts one world's shapes
   can produce) + joint-limit rows; ``nconmax`` = the measured capacity (``MEASURED_MAX_CONTACTS`` × 1.5 + a fallen

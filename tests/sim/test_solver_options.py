@@ -12,7 +12,7 @@ def test_solver_options_reach_mujoco_warp():
     default = SkateSimulator(SimConfig(num_worlds=1, wheel_model="sphere", device="cpu"))
     opt = default.solver.mjw_model.opt
     assert not int(opt.disableflags) & int(mjw.DisableBit.WARMSTART)
-    assert (opt.iterations, opt.ls_iterations) == (5, 10)  # halved from mjlab's 10 / 20: benchmarks/README.md
+    assert (opt.iterations, opt.ls_iterations) == (3, 5)  # from mjlab's 10 / 20: benchmarks/README.md
     assert int(opt.solver) == int(mjw.SolverType.NEWTON) and int(opt.cone) == int(mjw.ConeType.PYRAMIDAL)
     assert default.solver.mjw_model.is_sparse  # MuJoCo Warp's auto: sparse above 32 DoFs (the skater has 37)
     dense = SkateSimulator(SimConfig(num_worlds=1, wheel_model="sphere", device="cpu", jacobian="dense"))
