@@ -95,6 +95,10 @@ class Args:
     """train.py ``--set KEY=VALUE`` overrides of the collecting run (e.g. the policy's initial std)."""
     report: bool = False
     """Only print the Markdown table of the CSV already in ``out`` (D_gap, r_amp at a few iterations per setting)."""
+    feature_shift: bool = False
+    """Also write ``<out>/feature_shift_<gait>.csv``: per AMP feature of the newest frame, the policy windows' mean
+    shift from the reference's in reference standard deviations, and their std ratio (what tells them apart), and
+    print the largest shifts."""
 
 
 def parse_setting(text: str) -> tuple[str, dict]:
@@ -208,6 +212,47 @@ def run_setting(alg, name: str, overrides: dict, windows: torch.Tensor, args: Ar
     return rows
 
 
+def feature_shift(policy: torch.Tensor, reference: torch.Tensor) -> list[dict]:
+    """Per feature of the newest frame of ``[N, 5 * 60]`` windows: ``shift`` = (policy mean − reference mean) /
+    reference std and ``std_ratio`` = policy std / reference std (a floor of 1e-6 under the reference std), sorted
+    by |shift|, largest first."""
+    from newton_skate.kernels.amp import AMP_FRAME_SIZE
+    from newton_skate.motion.stats import amp_feature_names
+
+    if policy.shape[-1] != reference.shape[-1] or policy.shape[-1] % AMP_FRAME_SIZE:
+        raise ValueError(f"feature_shift: windows of {policy.shape[-1]} and {reference.shape[-1]} values; both must "
+                         f"be whole frames of {AMP_FRAME_SIZE}")
+    newest_pi = policy[:, -AMP_FRAME_SIZE:].double()
+    newest_ref = reference[:, -AMP_FRAME_SIZE:].double()
+    ref_std = newest_ref.std(0).clamp_min(1e-6)
+    shift = (newest_pi.mean(0) - newest_ref.mean(0)) / ref_std
+    ratio = newest_pi.std(0) / ref_std
+    rows = [{"feature": name, "shift": float(d), "std_ratio": float(r), "policy_mean": float(mp),
+             "reference_mean": float(mr), "reference_std": float(sd)}
+            for name, d, r, mp, mr, sd in zip(amp_feature_names(), shift, ratio, newest_pi.mean(0),
+                                              newest_ref.mean(0), ref_std, strict=True)]
+    return sorted(rows, key=lambda row: -abs(row["shift"]))
+
+
+def write_feature_shift(alg, windows: torch.Tensor, args: Args, *, shown: int = 12) -> Path:
+    """``feature_shift`` of every collected window against as many reference windows, as a CSV; print the top."""
+    policy = windows.reshape(-1, windows.shape[-1]).cpu()
+    with torch.no_grad():
+        reference = alg.base_sample_reference(policy.shape[0]).cpu()
+    rows = feature_shift(policy, reference)
+    path = args.out / f"feature_shift_{args.gait}.csv"
+    with open(path, "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    for row in rows[:shown]:
+        print(f"[disc_saturation] {row['feature']:>24}  shift {row['shift']:+7.2f} ref std  std ratio "
+              f"{row['std_ratio']:6.2f}  (policy {row['policy_mean']:+.3f}, reference {row['reference_mean']:+.3f})",
+              flush=True)
+    print(f"[disc_saturation] wrote {path}", flush=True)
+    return path
+
+
 def markdown_table(rows: list[dict], *, iterations: tuple[int, ...] = (0, 4, 9, 14, 19, 24)) -> str:
     """Markdown table of D_gap and r_amp (policy mean ± std / reference) per setting at the given iterations (the
     last one a setting reached when it stopped earlier)."""
@@ -246,8 +291,10 @@ def main(args: Args) -> Path:
         from newton_skate.training.train import TrainArgs, build_run
 
         # a 1-world run for the learner, its reference data and the gait's config (no rollouts needed)
+        # with the checkpoint and --set of the collecting run, so that D's reference is the one the windows met
         train_args = TrainArgs(gait=args.gait, num_envs=1, max_iterations=1, device=args.device, seed=args.seed,
-                               log_root=Path(tempfile.mkdtemp(prefix="disc_saturation_")), run_name="d_only")
+                               log_root=Path(tempfile.mkdtemp(prefix="disc_saturation_")), run_name="d_only",
+                               resume=args.checkpoint, overrides=tuple(args.set))
         _, runner, _, _, _ = build_run(train_args)
     else:
         windows, runner = collect_windows(args)
@@ -258,6 +305,8 @@ def main(args: Args) -> Path:
     alg = runner.alg
     alg.base_amp_cfg = alg.amp_cfg
     alg.base_sample_reference = alg._sample_reference
+    if args.feature_shift:
+        write_feature_shift(alg, windows, args)
     path = args.out / f"disc_saturation_{args.gait}.csv"
     new_file = not path.exists()
     with open(path, "a", newline="") as file:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+import torch
 
 from benchmarks.disc_saturation import OLD_BATCH, PRESETS, markdown_table, parse_setting
 from newton_skate.amp.runner_cfg import amp_runner_cfg
@@ -51,3 +52,49 @@ def test_zero_blocks_masks_the_named_blocks_of_every_frame():
     assert mask[:, :21].min() == 1 and mask[:, 42:57].min() == 1
     with pytest.raises(ValueError, match="unknown blocks"):
         block_mask(("elbows",), 5 * AMP_FRAME_SIZE)
+
+
+def test_feature_shift_reads_the_newest_frame_in_reference_stds():
+    from benchmarks.disc_saturation import feature_shift
+    from newton_skate.kernels.amp import AMP_FRAME_SIZE
+    from newton_skate.motion.stats import amp_feature_names
+
+    gen = torch.Generator().manual_seed(0)
+    reference = torch.randn(4000, 5 * AMP_FRAME_SIZE, generator=gen)
+    policy = torch.randn(4000, 5 * AMP_FRAME_SIZE, generator=gen)
+    newest = 4 * AMP_FRAME_SIZE
+    policy[:, newest + 5] += 2.0  # the newest frame's joint position 5 sits 2 reference stds off
+    policy[:, newest + 30] *= 3.0  # a joint velocity spreads 3x
+    policy[:, 5] += 10.0  # the oldest frame is not read
+    rows = feature_shift(policy, reference)
+    assert rows[0]["feature"] == amp_feature_names()[5] and rows[0]["shift"] == pytest.approx(2.0, abs=0.1)
+    by_name = {row["feature"]: row for row in rows}
+    assert by_name[amp_feature_names()[30]]["std_ratio"] == pytest.approx(3.0, rel=0.05)
+    assert abs(rows[1]["shift"]) < 0.2  # nothing else moved
+    with pytest.raises(ValueError, match="whole frames"):
+        feature_shift(policy[:, :-1], reference[:, :-1])
+
+
+def test_reused_windows_meet_the_reference_of_their_checkpoint(tmp_path, monkeypatch):
+    """With --windows, the learner (and so D's reference: motion file, reference_min_speed) is built from the same
+    checkpoint and --set as the collecting run, not from the gait's defaults."""
+    import benchmarks.disc_saturation as ds
+    import newton_skate.training.train as train_module
+
+    seen = {}
+
+    class Built(Exception):
+        pass
+
+    def capture(train_args):
+        seen["args"] = train_args
+        raise Built
+
+    monkeypatch.setattr(train_module, "build_run", capture)
+    torch.save(torch.zeros(1, 4, 300), tmp_path / "windows.pt")
+    args = ds.Args(gait="push", out=tmp_path, windows=tmp_path / "windows.pt", checkpoint=tmp_path / "relay",
+                   set=("env.amp.reference_min_speed=0.1",), settings=())
+    with pytest.raises(Built):
+        ds.main(args)
+    assert seen["args"].resume == tmp_path / "relay"
+    assert seen["args"].overrides == ("env.amp.reference_min_speed=0.1",)
