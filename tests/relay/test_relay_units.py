@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -156,7 +157,8 @@ def test_show_prints_a_short_table_and_json_for_scripts(capsys):
     assert relay_main(["show", str(folder)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith(f"{folder}: pump relay ") and f"iteration {last_iteration}," in lines[1]
-    header = next(i for i, line in enumerate(lines) if line.startswith("#  date (UTC)"))
+    # the first column is as wide as the largest hand-over number (10 and up: "#   date")
+    header = next(i for i, line in enumerate(lines) if re.match(r"#\s+date \(UTC\)", line))
     assert "completion (0.10/0.30/0.50)" in lines[header] and "e_v m/s" in lines[header]  # Pump: completion
     table = lines[header + 1:header + 1 + len(rows)]
     assert [line.split()[0] for line in table] == [row["hand_over"] for row in rows]
