@@ -43,7 +43,7 @@ STANDING_SPEED = 0.05
 """Frames slower than this count as standing [m/s]."""
 FOOT_CLEARANCE = 0.01
 """A foot key point this far above its lowest height in the dataset counts as lifted [m]: 1 cm clears the wheels
-of the ground, so the share is comparable with the env's contact-force stance shares (`eval_single_support_<v>`)."""
+of the ground, so the share is comparable with the env's contact-force stance shares (``eval_single_support_<v>``)."""
 LEFT_FOOT, RIGHT_FOOT = 2, 3
 """Rows of the feet in ``key_points_w`` (L hand, R hand, L foot, R foot: ``kernels/amp.py``)."""
 
