@@ -226,6 +226,14 @@ class TerminationCfg:
     colliding non-wheel body must be in one of the two sets (``SkateSimulator.set_ground_contact_bodies``)."""
 
 
+REFERENCE_MIN_SPEED = 0.1
+"""[m/s] Both gaits' default ``amp.reference_min_speed``: the discriminator's reference leaves out the windows that
+stand (37 % of Pump's frames, 28 % of Push's are below 0.1 m/s), so a standing policy does not look like the
+reference. Measured on the GPU (2026-12-24): both relays train with it; on Pump it turned a policy that stood at
+0.10 m/s into one that skates at every command (docs/dev/notes_issue27.md, ninth session). ``--set
+env.amp.reference_min_speed=none`` restores every window."""
+
+
 @dataclass(kw_only=True)
 class AmpConstantsCfg:
     """AMP constants of the gait (the paper's values): r = amp_reward_weight r_amp + task_reward_weight r_task.
@@ -251,7 +259,8 @@ class AmpConstantsCfg:
     """If set [m/s]: the discriminator's reference windows are only those whose newest frame moves forward at least
     this fast (``MotionDataset.restrict_reference``); starts still draw from every window. Our knob, not the
     paper's: 26 % of the Push reference's frames stand, so a standing policy looks like the reference
-    (docs/rewards.md, "What the A/B said"). None: every window."""
+    (docs/rewards.md, "What the A/B said"). None (this class's default): every window; both gaits set
+    ``REFERENCE_MIN_SPEED``."""
 
     def __post_init__(self) -> None:
         if self.reference_min_speed is not None and not math.isfinite(self.reference_min_speed):

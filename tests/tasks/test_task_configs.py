@@ -155,3 +155,19 @@ def test_push_is_centred_on_its_reference_pose_and_pump_on_the_crouch():
     hip = t1.CONTROLLED_JOINTS.index("Left_Hip_Pitch")
     assert push.actions.offset[hip] < -0.4  # the push crouch is far deeper than the default's
     assert pump.actions.offset is None and not any(pump.actions.offsets())
+
+
+@pytest.mark.parametrize("gait", sorted(GAITS))
+def test_the_discriminator_reference_of_each_gait_leaves_out_its_standing_windows(gait):
+    """Both relays trained their measured winners with D's reference restricted to moving windows; a fresh run
+    must too, or D rates a standing policy as reference-like (docs/dev/notes_issue27.md, ninth session)."""
+    from newton_skate import REPO_ROOT
+    from newton_skate.motion.dataset import MotionDataset
+
+    cfg = GAITS[gait]()
+    dataset = MotionDataset(REPO_ROOT / cfg.amp.motion_file, seed=0)
+    kept = dataset.restrict_reference(cfg.amp.reference_min_speed)
+    assert 0.5 * dataset.num_windows < kept < 0.8 * dataset.num_windows  # Pump keeps 63 %, Push 72 %
+    sampled = dataset.sample_amp_windows(256)
+    moving = dataset.amp_windows[dataset.window_forward_speed >= 0.1]
+    assert bool((sampled[:, None, :] == moving[None, :, :]).all(dim=-1).any(dim=1).all())
