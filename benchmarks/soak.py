@@ -1,8 +1,9 @@
-"""Soak check: many env steps with random actions; the learner sees only finite values, nothing overflows.
+"""Soak check: many env steps, random or a policy's actions; the learner sees only finite values, nothing overflows.
 
     python -m benchmarks.soak                                       # 100,000 steps × 4096 worlds (GPU)
     python -m benchmarks.soak --steps 3000 --max-minutes 1.5         # a short one (the GPU suite's)
     python -m benchmarks.soak --device cpu --worlds 4 --steps 20     # CPU smoke
+    python -m benchmarks.soak --device cpu --worlds 16 --steps 300 --checkpoint policies/pump   # a trained gait's rows
 
 Checks, accumulated on the device every step (no host sync inside the loop, except every ``--sync-every`` steps
 for the time budget):
@@ -11,8 +12,11 @@ for the time budget):
 - no world overflows a solver buffer (``sim.overflow_flags``: contacts, constraint rows, broad/narrow phase);
 - resets keep every world alive: no world terminates on the first step after a reset ``--max-restart-streak``
   times in a row (a reset state that cannot stand), and done flags are 0/1.
-Reported: steps and env-steps/s, resets by termination reason, among them worlds reset for non-finite physics
-(``NON_FINITE``: the env catches NaN/inf state and restarts the world), the longest restart streak.
+With ``--checkpoint`` a policy acts instead (its mean action): the contacts and constraint rows a skating robot
+makes, which random actions (robots that fall and lie) understate. Reported: steps and env-steps/s, the mean and
+the most contacts and constraint rows per world, resets by termination reason, among them worlds reset for
+non-finite physics (``NON_FINITE``: the env catches NaN/inf state and restarts the world), the longest restart
+streak.
 Writes ``<out-dir>/<tag>_soak.json``; exits 1 when a check fails.
 """
 
@@ -51,6 +55,8 @@ class SoakArgs:
     """``SimConfig.ground_contacts`` (``all`` or ``wheels``)."""
     njmax: int | None = None
     """Constraint rows per world; None: the simulator's default."""
+    checkpoint: Path | None = None
+    """A policy that acts instead of random actions (a relay folder, run folder or ``model_<it>.pt``)."""
     max_restart_streak: int = 3
     """Fail when a world terminates on the first step after a reset this many times in a row."""
     sync_every: int = 500
@@ -147,6 +153,14 @@ def run_soak(args: SoakArgs) -> dict:
                        sim_cfg=SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=device,
                                          ground_contacts=args.ground_contacts, njmax=args.njmax))
         actions = _random_actions(env, count=16, seed=args.seed)
+        policy = None
+        if args.checkpoint is not None:
+            from newton_skate.eval.newton_engine import NewtonEngine
+
+            engine = NewtonEngine(args.gait, checkpoint=args.checkpoint, wheel_model=args.wheel_model, device=device,
+                                  seed=args.seed, progress=False)
+            engine.load_policy(env)
+            policy = engine.policy
         checks = SoakChecks(args.worlds, num_reasons=max(TERMINATION_NAMES) + 1,
                             time_out_code=int(TerminationReason.TIME_OUT), device=env.device)
         flags = wp.to_torch(env.sim.overflow_flags)
@@ -155,14 +169,22 @@ def run_soak(args: SoakArgs) -> dict:
         contacts = wp.to_torch(env.sim.buffers.contact_count)
         nefc = wp.to_torch(env.sim.solver.mjw_data.nefc)[: args.worlds]
         most = torch.zeros(2, dtype=torch.int64, device=env.device)
-        env.step(actions[0])  # graph capture / kernel load, untimed and unchecked
+        total = torch.zeros(2, dtype=torch.float64, device=env.device)
+        obs, *_ = env.step(actions[0])  # graph capture / kernel load, untimed and unchecked
         synchronize(device)
         start = time.perf_counter()
         steps_done = 0
         for step in range(args.steps):
-            obs, reward, done, extras = env.step(actions[step % len(actions)])
+            if policy is None:
+                action = actions[step % len(actions)]
+            else:
+                with torch.inference_mode():
+                    action = policy(obs)
+            obs, reward, done, extras = env.step(action)
             checks.update(obs, reward, done, extras, reason, flags)
-            most = torch.maximum(most, torch.stack([contacts.max(), nefc.max()]).to(torch.int64))
+            now = torch.stack([contacts, nefc])
+            most = torch.maximum(most, now.max(dim=1).values.to(torch.int64))
+            total += now.to(torch.float64).mean(dim=1)
             steps_done = step + 1
             if args.max_minutes is not None and steps_done % args.sync_every == 0:
                 synchronize(device)
@@ -173,11 +195,13 @@ def run_soak(args: SoakArgs) -> dict:
 
     report = {
         "device": device, "worlds": args.worlds, "wheel_model": args.wheel_model, "gait": args.gait,
+        "actions": "random" if args.checkpoint is None else f"policy {args.checkpoint}",
         "steps_requested": args.steps, "steps": steps_done, "seconds": seconds,
         "env_steps_per_s": args.worlds * steps_done / seconds,
         **checks.report(TERMINATION_NAMES, max_restart_streak=args.max_restart_streak),
     }
     report["contacts_max"], report["constraint_rows_max"] = most.tolist()
+    report["contacts_mean"], report["constraint_rows_mean"] = (total / max(steps_done, 1)).tolist()
     report["nconmax"], report["njmax"] = env.sim.nconmax, env.sim.njmax
     tag = args.tag or default_tag(device)
     args.out_dir.mkdir(parents=True, exist_ok=True)
@@ -197,6 +221,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  resets by reason: {report['resets_by_reason']}")
     print(f"  worlds reset for non-finite physics: {report['worlds_reset_for_nonfinite_physics']}, "
           f"overflow worlds: {report['overflow_worlds']}, longest restart streak: {report['max_restart_streak']}")
+    print(f"  actions: {report['actions']}; contacts / constraint rows per world, mean: "
+          f"{report['contacts_mean']:.1f} / {report['constraint_rows_mean']:.1f}")
     print(f"  most contacts / constraint rows in one world: {report['contacts_max']} / "
           f"{report['constraint_rows_max']} (capacity {report['nconmax']} / {report['njmax']} per world)")
     print(f"  non-finite values reaching the learner: {report['nonfinite_values']}")

@@ -100,3 +100,21 @@ def test_soak_cpu_smoke(tmp_path):
     assert 8 <= report["contacts_max"] <= report["nconmax"]
     assert 4 * 8 <= report["constraint_rows_max"] <= report["njmax"]
     assert (tmp_path / "smoke_soak.json").is_file()
+
+
+@pytest.mark.slow
+def test_a_soak_with_a_trained_policy_skates_and_counts_the_rows_a_skater_makes(tmp_path):
+    """Random actions make robots that fall and lie on few contacts; the shipped Pump policy keeps its 8 worlds up
+    on both skates, and the soak's per-world means must show it (1.7x the rows on 8 worlds x 200 steps)."""
+    from newton_skate import REPO_ROOT
+
+    common = dict(device="cpu", worlds=4, steps=120, out_dir=tmp_path, seed=3)
+    skating = run_soak(SoakArgs(**common, checkpoint=REPO_ROOT / "policies" / "pump", tag="policy"))
+    falling = run_soak(SoakArgs(**common, tag="random"))
+    assert skating["passed"] and falling["passed"]
+    assert skating["actions"].startswith("policy") and falling["actions"] == "random"
+    falls = {k: v for k, v in skating["resets_by_reason"].items() if k != "time_out"}
+    assert sum(falls.values()) == 0, falls
+    assert sum(v for k, v in falling["resets_by_reason"].items() if k != "time_out") > 0
+    assert skating["constraint_rows_mean"] > 1.3 * falling["constraint_rows_mean"]
+    assert 4 * skating["contacts_mean"] <= skating["constraint_rows_mean"] <= skating["constraint_rows_max"]
