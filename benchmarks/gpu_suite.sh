@@ -5,6 +5,7 @@
 #                                                        #   (past one call: run it under gpu_detach.sh)
 #   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ~8 min on one H100, first compile included
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
+#   bash benchmarks/gpu_suite.sh skaters                 # the soak at 16384 worlds under each shipped policy, ~3 min
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each
 #   bash benchmarks/gpu_suite.sh --tiny issue15          # the same parts at tiny sizes on the CPU (a typo check)
 #   bash benchmarks/gpu_suite.sh --pack-cache issue15    # also pack the Warp kernel cache into $OUT (free file slots)
@@ -164,6 +165,14 @@ while [ $i -lt ${#parts[@]} ]; do
       # random actions with the training resets at 16384 worlds; peak contacts / rows beside the capacities
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 1.5 --sync-every 100); fi
       run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --tag "${tag}_issue28" --out-dir "$out"; rc=$? ;;
+    skaters)
+      # what a relay chunk gets from a policy that skates (1.7x the rows of random actions on the CPU): the soak at
+      # 16384 worlds with each shipped policy acting, its env-steps/s and rows per world beside soak28's
+      if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 0.75 --sync-every 100); fi
+      for gait in pump push; do
+        run 90 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --gait "$gait" --checkpoint "policies/$gait" \
+          --tag "${tag}_${gait}_skaters" --out-dir "$out"; rc=$?
+      done ;;
     big)
       # 32768 worlds: runs, or its row records the out-of-memory error (status column) before the first step
       if [ "$tiny" = 1 ]; then sizes=(--worlds 8); else sizes=(--worlds 32768); fi

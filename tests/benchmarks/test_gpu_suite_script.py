@@ -49,3 +49,12 @@ def test_issue28b_measures_what_sweep28_did_not_reach(tmp_path):
     assert values(sweep, "--train-iterations") == ["0"] and "--ceiling" not in sweep
     assert float(values(sweep, "--max-minutes")[0]) <= 5.0
     assert values(calls[1], "--from-csv")[0].endswith("_issue28b_throughput.csv")
+
+
+def test_skaters_soaks_16384_worlds_under_each_shipped_policy(tmp_path):
+    calls = run_suite(tmp_path, "skaters")
+    assert [call[1] for call in calls] == ["benchmarks.soak", "benchmarks.soak"]
+    for call, gait in zip(calls, ("pump", "push"), strict=True):
+        assert values(call, "--gait") == [gait] and values(call, "--checkpoint") == [f"policies/{gait}"]
+        assert values(call, "--worlds") == ["16384"] and float(values(call, "--max-minutes")[0]) <= 1.0
+        assert values(call, "--tag")[0].endswith(f"_{gait}_skaters")
