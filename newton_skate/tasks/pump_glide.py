@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from newton_skate.tasks.common import (
-    ActionCfg,
     REFERENCE_MIN_SPEED,
+    ActionCfg,
     AmpConstantsCfg,
     CommandCfg,
     RewardParamsCfg,

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 from newton_skate.kernels.layout import CommandMode, CurriculumEntry
 from newton_skate.tasks.common import (
-    ActionCfg,
     REFERENCE_MIN_SPEED,
+    ActionCfg,
     AmpConstantsCfg,
     CommandCfg,
     RewardParamsCfg,
