@@ -74,8 +74,8 @@ class EvalArgs:
                                                      "FLOAT")] = None
     """Multiply every protocol duration (0.05 turns 20 s into 1 s: smoke tests)."""
     full: bool = False
-    """Run the paper-sized protocols on a CPU too (the default on a GPU). Pump's sweep and 100 s profile in Newton took 31 min
-    on 2 cores (2026-12-24); the other protocols have not been timed at full size on a CPU."""
+    """Run the paper-sized protocols on a CPU too (the default on a GPU). Pump's sweep and 100 s profile in Newton
+    took 31 min on 2 cores (2026-12-24); the other protocols have not been timed at full size on a CPU."""
     wheel_model: str = "slices:9"
     """Wheel collision model: slices:1, slices:3, slices:9, slices:15 (the asset's), sphere, barrel or mesh."""
     seed: int = 0
