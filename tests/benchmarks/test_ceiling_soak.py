@@ -104,8 +104,8 @@ def test_soak_cpu_smoke(tmp_path):
 
 @pytest.mark.slow
 def test_a_soak_with_a_trained_policy_skates_and_counts_the_rows_a_skater_makes(tmp_path):
-    """Random actions make robots that fall and lie on few contacts; the shipped Pump policy keeps its 8 worlds up
-    on both skates, and the soak's per-world means must show it (1.7x the rows on 8 worlds x 200 steps)."""
+    """Random actions make robots that fall and lie on few contacts; the shipped Pump policy keeps its worlds up on
+    both skates, and the soak's per-world means must show it (1.7x the rows on 8 worlds x 200 steps, results/)."""
     from newton_skate import REPO_ROOT
 
     common = dict(device="cpu", worlds=4, steps=120, out_dir=tmp_path, seed=3)
