@@ -226,14 +226,6 @@ class TerminationCfg:
     colliding non-wheel body must be in one of the two sets (``SkateSimulator.set_ground_contact_bodies``)."""
 
 
-REFERENCE_MIN_SPEED = 0.1
-"""[m/s] Both gaits' default ``amp.reference_min_speed``: the discriminator's reference leaves out the windows that
-stand (37 % of Pump's frames, 28 % of Push's are below 0.1 m/s), so a standing policy does not look like the
-reference. Measured on the GPU (2026-12-24): both relays train with it; on Pump it turned a policy that stood at
-0.10 m/s into one that skates at every command (docs/dev/notes_issue27.md, ninth session). ``--set
-env.amp.reference_min_speed=none`` restores every window."""
-
-
 @dataclass(kw_only=True)
 class AmpConstantsCfg:
     """AMP constants of the gait (the paper's values): r = amp_reward_weight r_amp + task_reward_weight r_task.
@@ -255,12 +247,13 @@ class AmpConstantsCfg:
     """Discriminator gradient-penalty weight."""
     motion_file: str = "data/motions/pump_glide.npz"
     """Reference motion dataset (newton_skate/motion)."""
-    reference_min_speed: float | None = None
+    reference_min_speed: float | None = 0.1
     """If set [m/s]: the discriminator's reference windows are only those whose newest frame moves forward at least
     this fast (``MotionDataset.restrict_reference``); starts still draw from every window. Our knob, not the
-    paper's: 26 % of the Push reference's frames stand, so a standing policy looks like the reference
-    (docs/rewards.md, "What the A/B said"). None (this class's default): every window; both gaits set
-    ``REFERENCE_MIN_SPEED``."""
+    paper's: 37 % of Pump's and 28 % of Push's reference frames are below 0.1 m/s, so with every window a standing
+    policy looks like the reference. 0.1 since 2026-12-24: both relays' winners trained with it, and on Pump it
+    turned a policy that stood at 0.10 m/s into one that skates at every command (docs/dev/notes_issue27.md, ninth
+    session). None (``--set env.amp.reference_min_speed=none``): every window."""
 
     def __post_init__(self) -> None:
         if self.reference_min_speed is not None and not math.isfinite(self.reference_min_speed):

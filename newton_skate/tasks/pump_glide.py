@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from newton_skate.tasks.common import (
-    REFERENCE_MIN_SPEED,
     ActionCfg,
     AmpConstantsCfg,
     CommandCfg,
@@ -75,8 +74,7 @@ def pump_glide_cfg(*, evaluation: bool = False) -> PumpGlideCfg:
         ),
         actions=ActionCfg(action_scale=PUMP_ACTION_RANGES),
         commands=CommandCfg(),  # hold 0-2 s, v_x ~ U[0.2, 0.7] m/s, stop 9-12 s
-        amp=AmpConstantsCfg(amp_reward_weight=0.40, task_reward_weight=0.60, motion_file="data/motions/pump_glide.npz",
-                            reference_min_speed=REFERENCE_MIN_SPEED),
+        amp=AmpConstantsCfg(amp_reward_weight=0.40, task_reward_weight=0.60, motion_file="data/motions/pump_glide.npz"),
     )
     if evaluation:
         make_evaluation(cfg)

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 
 from newton_skate.kernels.layout import CommandMode, CurriculumEntry
 from newton_skate.tasks.common import (
-    REFERENCE_MIN_SPEED,
     ActionCfg,
     AmpConstantsCfg,
     CommandCfg,
@@ -106,8 +105,7 @@ def push_glide_cfg(*, evaluation: bool = False) -> PushGlideCfg:
         commands=CommandCfg(mode=CommandMode.PUSH_RESAMPLE, period=12.0, start_hold=0.0, stop_hold=0.0,
                             lin_vel_x=(0.0, 2.0), lin_vel_y=(0.0, 0.0), ang_vel_z=(-0.2, 0.2)),
         curricula=push_glide_curricula(),
-        amp=AmpConstantsCfg(amp_reward_weight=0.45, task_reward_weight=0.55, motion_file="data/motions/push_glide.npz",
-                            reference_min_speed=REFERENCE_MIN_SPEED),
+        amp=AmpConstantsCfg(amp_reward_weight=0.45, task_reward_weight=0.55, motion_file="data/motions/push_glide.npz"),
     )
     if evaluation:
         make_evaluation(cfg)
