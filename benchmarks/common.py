@@ -75,6 +75,10 @@ class BenchmarkSettings:
     """Contacts per world of the pooled buffer (default: ``pooled_contact_capacity``, ``SimConfig.nconmax``)."""
     njmax: int | None = None
     """Constraint rows per world (default: rows per contact × ``contact_bound`` + joint limits)."""
+    contact_solimp_dmin: float | None = None
+    """MuJoCo ``solimp`` dmin of every shape (default 0.9; ``SimConfig.contact_solimp_dmin``)."""
+    contact_solimp_dmax: float | None = None
+    """MuJoCo ``solimp`` dmax of every shape (default 0.95)."""
     # --- learner options (None: the gait's runner config)
     num_learning_epochs: int | None = None
     """PPO epochs per iteration (runner config 5)."""
@@ -95,7 +99,7 @@ class BenchmarkSettings:
     def sim_overrides(self) -> dict:
         """SimConfig fields set by this run's flags."""
         names = ("solver_iterations", "ls_iterations", "cone", "solver", "tolerance", "ls_tolerance", "warm_start",
-                 "jacobian", "ground_contacts", "nconmax", "njmax")
+                 "jacobian", "ground_contacts", "nconmax", "njmax", "contact_solimp_dmin", "contact_solimp_dmax")
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
     def options_label(self) -> str:

@@ -42,6 +42,7 @@ OPTION_SETS = (
     "solver=cg",
     "nconmax=80 njmax=320",
     "ground_contacts=wheels",
+    "contact_solimp_dmin=0.95 contact_solimp_dmax=0.99",
 )
 """The simulator option sets of the GPU suite's variants (``benchmarks/gpu_suite.sh``), plus the CG solver."""
 

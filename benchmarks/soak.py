@@ -55,6 +55,10 @@ class SoakArgs:
     """``SimConfig.ground_contacts`` (``all`` or ``wheels``)."""
     njmax: int | None = None
     """Constraint rows per world; None: the simulator's default."""
+    contact_solimp_dmin: float | None = None
+    """``SimConfig.contact_solimp_dmin``; None: MuJoCo's 0.9."""
+    contact_solimp_dmax: float | None = None
+    """``SimConfig.contact_solimp_dmax``; None: MuJoCo's 0.95."""
     checkpoint: Path | None = None
     """A policy that acts instead of random actions (a relay folder, run folder or ``model_<it>.pt``)."""
     max_restart_streak: int = 3
@@ -151,7 +155,9 @@ def run_soak(args: SoakArgs) -> dict:
         motion = MotionDataset(default_dataset_path(args.gait), device=device, seed=args.seed)
         env = SkateEnv(GAITS[args.gait](), num_envs=args.worlds, device=device, seed=args.seed, motion=motion,
                        sim_cfg=SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=device,
-                                         ground_contacts=args.ground_contacts, njmax=args.njmax))
+                                         ground_contacts=args.ground_contacts, njmax=args.njmax,
+                                         contact_solimp_dmin=args.contact_solimp_dmin,
+                                         contact_solimp_dmax=args.contact_solimp_dmax))
         actions = _random_actions(env, count=16, seed=args.seed)
         policy = None
         if args.checkpoint is not None:

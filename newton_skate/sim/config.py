@@ -153,6 +153,15 @@ class SimConfig:
     equations either way). ``auto`` is MuJoCo Warp's choice: sparse above 32 DoFs, so sparse for the skater (37)."""
     warm_start: bool = True
     """Start each solve from the previous step's accelerations (MuJoCo's ``warmstart`` flag)."""
+    contact_solimp_dmin: float | None = None
+    """MuJoCo ``solimp`` dmin of every collision shape (``None``: MuJoCo's 0.9). A contact's impedance at the
+    penetrations a wheel sees (27–120 µm, under the 1 mm ``width``) is close to dmin, so dmin sets how deep a loaded
+    wheel sinks and so how many of its slices touch: 0.95 with ``contact_solimp_dmax=0.99`` cuts a skating policy's
+    rows by 13 % (Pump) / 20 % (Push) with the physics tests passing (CPU, 2026-12-24,
+    ``benchmarks/results/cpu_20261224_contact_solimp/``); 0.99 / 0.999 lifts a wheel off the floor in the sideways
+    test. The MuJoCo twin (``eval/mjcf.py``) keeps MuJoCo's defaults."""
+    contact_solimp_dmax: float | None = None
+    """MuJoCo ``solimp`` dmax of every collision shape (``None``: MuJoCo's 0.95); must be >= dmin."""
     ground_contacts: str = "all"
     """Which shapes the solver collides with the ground: ``all`` collision shapes, or only the ``wheels``; then
     the other shapes' ground touch (``buffers.nonwheel_contact``) is a height test of their geometry
@@ -179,6 +188,18 @@ class ContactOverflowError(RuntimeError):
     """The solver dropped contacts or constraint rows; raise the buffer sizes."""
 
 
+MUJOCO_DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+"""MuJoCo's default ``solimp`` (dmin, dmax, width [m], midpoint, power), which Newton's shapes carry."""
+
+
+def contact_solimp(cfg: SimConfig) -> tuple[float, float, float, float, float]:
+    """The ``solimp`` every collision shape gets under ``cfg``: MuJoCo's default with ``cfg``'s dmin / dmax."""
+    dmin, dmax, *rest = MUJOCO_DEFAULT_SOLIMP
+    dmin = dmin if cfg.contact_solimp_dmin is None else float(cfg.contact_solimp_dmin)
+    dmax = dmax if cfg.contact_solimp_dmax is None else float(cfg.contact_solimp_dmax)
+    return (dmin, dmax, *rest)
+
+
 def check_solver_options(cfg: SimConfig) -> None:
     """Raise ``ValueError`` naming the first bad solver option of ``cfg``."""
     if cfg.cone not in ("pyramidal", "elliptic"):
@@ -196,6 +217,10 @@ def check_solver_options(cfg: SimConfig) -> None:
         value = getattr(cfg, name)
         if value is not None and not value > 0.0:
             raise ValueError(f"SimConfig.{name} must be > 0 or None, got {value}")
+    dmin, dmax = contact_solimp(cfg)[:2]
+    if not (0.0 < dmin <= dmax < 1.0):
+        raise ValueError(f"SimConfig.contact_solimp_dmin and contact_solimp_dmax must satisfy 0 < dmin <= dmax < 1, "
+                         f"got {dmin} and {dmax}")
     for name in ("nconmax", "njmax"):
         value = getattr(cfg, name)
         if value is not None and value < 1:

@@ -40,6 +40,7 @@ from newton_skate.sim.config import (
     check_solver_options,
     contact_bound,
     contact_capacity,
+    contact_solimp,
     pooled_contact_capacity,
 )
 from newton_skate.sim.model import RobotLayout, build_model
@@ -76,6 +77,8 @@ class SkateSimulator:
             ground_friction=cfg.ground_friction,
             wheels_only=cfg.ground_contacts == "wheels",
         )
+        if cfg.contact_solimp_dmin is not None or cfg.contact_solimp_dmax is not None:
+            self._set_contact_solimp(contact_solimp(cfg))
         self.device = self.model.device
         self.num_worlds = cfg.num_worlds
         self.use_newton_contacts = self.wheel_model.kind is WheelModelKind.BARREL
@@ -467,6 +470,12 @@ class SkateSimulator:
                 f"{int(flags[worlds[0]]):#x}); nconmax={self.nconmax}, njmax={self.njmax} per world. "
                 "Raise SimConfig.nconmax/njmax."
             )
+
+    def _set_contact_solimp(self, solimp: tuple[float, ...]) -> None:
+        """Give every shape ``solimp`` through Newton's ``mujoco:geom_solimp`` attribute, which ``SolverMuJoCo``
+        copies into MuJoCo Warp at its build and again on every ``notify_model_changed``."""
+        values = np.tile(np.asarray(solimp, dtype=np.float32), (self.model.shape_count, 1))
+        self.model.mujoco.geom_solimp.assign(values)
 
     def notify_model_changed(self, flags: int) -> None:
         """Tell the solver which model arrays were edited (domain randomization)."""

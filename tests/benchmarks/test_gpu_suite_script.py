@@ -58,3 +58,12 @@ def test_skaters_soaks_16384_worlds_under_each_shipped_policy(tmp_path):
         assert values(call, "--gait") == [gait] and values(call, "--checkpoint") == [f"policies/{gait}"]
         assert values(call, "--worlds") == ["16384"] and float(values(call, "--max-minutes")[0]) <= 1.0
         assert values(call, "--tag")[0].endswith(f"_{gait}_skaters")
+
+
+def test_skaters_solimp_soaks_each_policy_with_stiffer_contacts(tmp_path):
+    calls = run_suite(tmp_path, "skaters_solimp")
+    assert [call[1] for call in calls] == ["benchmarks.soak", "benchmarks.soak"]
+    for call, gait in zip(calls, ("pump", "push"), strict=True):
+        assert values(call, "--checkpoint") == [f"policies/{gait}"] and values(call, "--worlds") == ["16384"]
+        assert values(call, "--contact-solimp-dmin") == ["0.95"] and values(call, "--contact-solimp-dmax") == ["0.99"]
+        assert values(call, "--tag")[0].endswith(f"_{gait}_skaters_solimp")

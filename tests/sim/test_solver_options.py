@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import mujoco_warp as mjw
+import newton
+import numpy as np
 import pytest
 
 from newton_skate.sim.simulator import SimConfig, SkateSimulator
@@ -37,8 +39,22 @@ def test_solver_options_reach_mujoco_warp():
         ("solver_iterations", 0, "solver_iterations"),
         ("tolerance", 0.0, "SimConfig.tolerance"),
         ("njmax", 0, "SimConfig.njmax"),
+        ("contact_solimp_dmin", 0.99, "contact_solimp_dmin and contact_solimp_dmax"),  # above dmax's 0.95
+        ("contact_solimp_dmax", 1.0, "contact_solimp_dmin and contact_solimp_dmax"),
+        ("contact_solimp_dmin", float("nan"), "contact_solimp_dmin and contact_solimp_dmax"),
     ],
 )
 def test_bad_solver_option_names_itself(field, value, message):
     with pytest.raises(ValueError, match=message):
         SkateSimulator(SimConfig(num_worlds=1, wheel_model="sphere", device="cpu", **{field: value}))
+
+
+def test_contact_solimp_reaches_every_geom_and_survives_shape_updates():
+    default = SkateSimulator(SimConfig(num_worlds=2, device="cpu"))
+    assert np.allclose(default.solver.mjw_model.geom_solimp.numpy().reshape(-1, 5)[:, :2], [0.9, 0.95])
+    sim = SkateSimulator(SimConfig(num_worlds=2, device="cpu", contact_solimp_dmin=0.95, contact_solimp_dmax=0.99))
+    solimp = sim.solver.mjw_model.geom_solimp
+    assert np.allclose(solimp.numpy().reshape(-1, 5), [0.95, 0.99, 0.001, 0.5, 2.0])
+    # the env's domain randomization re-sends shape properties; a value written into MuJoCo Warp alone would be lost
+    sim.notify_model_changed(newton.ModelFlags.SHAPE_PROPERTIES)
+    assert np.allclose(solimp.numpy().reshape(-1, 5)[:, :2], [0.95, 0.99])
