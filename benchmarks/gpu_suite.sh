@@ -5,8 +5,8 @@
 #                                                        #   (past one call: run it under gpu_detach.sh)
 #   bash benchmarks/gpu_suite.sh issue15                 # = sweep graph soak: ~8 min on one H100, first compile included
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
-#   bash benchmarks/gpu_suite.sh skaters                 # the soak at 16384 worlds under each shipped policy, ~3 min
-#   bash benchmarks/gpu_suite.sh skaters skaters_solimp  # and again with stiffer contacts (fewer rows), ~6 min
+#   bash benchmarks/gpu_suite.sh skaters                 # the soak at 16384 worlds under each shipped policy, ~4 min
+#   bash benchmarks/gpu_suite.sh skaters skaters_solimp  # and again with stiffer contacts (fewer rows), ~8 min
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each
 #   bash benchmarks/gpu_suite.sh --tiny issue15          # the same parts at tiny sizes on the CPU (a typo check)
 #   bash benchmarks/gpu_suite.sh --pack-cache issue15    # also pack the Warp kernel cache into $OUT (free file slots)
@@ -171,7 +171,7 @@ while [ $i -lt ${#parts[@]} ]; do
       # 16384 worlds with each shipped policy acting, its env-steps/s and rows per world beside soak28's
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 0.75 --sync-every 100); fi
       for gait in pump push; do
-        run 90 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --gait "$gait" --checkpoint "policies/$gait" \
+        run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --gait "$gait" --checkpoint "policies/$gait" \
           --tag "${tag}_${gait}_skaters" --out-dir "$out"; rc=$?
       done ;;
     skaters_solimp)
@@ -179,7 +179,7 @@ while [ $i -lt ${#parts[@]} ]; do
       # the CPU, physics tests passing): what the rows buy in env-steps/s beside the skaters rows of the same window
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 0.75 --sync-every 100); fi
       for gait in pump push; do
-        run 90 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --gait "$gait" --checkpoint "policies/$gait" \
+        run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --gait "$gait" --checkpoint "policies/$gait" \
           --contact-solimp-dmin 0.95 --contact-solimp-dmax 0.99 --tag "${tag}_${gait}_skaters_solimp" --out-dir "$out"
         rc=$?
       done ;;

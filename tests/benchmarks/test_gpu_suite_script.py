@@ -67,3 +67,19 @@ def test_skaters_solimp_soaks_each_policy_with_stiffer_contacts(tmp_path):
         assert values(call, "--checkpoint") == [f"policies/{gait}"] and values(call, "--worlds") == ["16384"]
         assert values(call, "--contact-solimp-dmin") == ["0.95"] and values(call, "--contact-solimp-dmax") == ["0.99"]
         assert values(call, "--tag")[0].endswith(f"_{gait}_skaters_solimp")
+
+
+def test_skaters_soaks_leave_a_minute_past_their_budget_for_the_build(tmp_path):
+    # a 16384-world soak spends ~45 s before its first timed step on the H200 (soak28: 137 s for 92.5 s of steps);
+    # under a 90 s cap a 45 s budget wrote no JSON in the eleventh session's window
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    caps = tmp_path / "caps.txt"
+    stand_in = bin_dir / "timeout"
+    stand_in.write_text(f'#!/bin/sh\necho "$1" >> {caps}\nshift\nexec "$@"\n')
+    stand_in.chmod(0o755)
+    calls = run_suite(tmp_path, "skaters", "skaters_solimp")
+    soak_caps = [int(c) for c in caps.read_text().split()][-len(calls):]
+    assert len(calls) == 4
+    for call, cap in zip(calls, soak_caps, strict=True):
+        assert cap >= 60.0 * float(values(call, "--max-minutes")[0]) + 60
