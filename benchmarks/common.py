@@ -294,26 +294,3 @@ def failure_status(error: BaseException) -> str:
 def is_finite_rate(value: float) -> bool:
     """True for a measured, positive, finite rate."""
     return math.isfinite(value) and value > 0.0
-
-
-def parse_options(text: str) -> dict:
-    """``"a=1 b=x"`` → SimConfig keyword arguments (ints, floats, bools, strings); ``defaults`` → {}."""
-    if text.strip() in ("", "defaults"):
-        return {}
-    options = {}
-    for item in text.split():
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"option set {text!r}: {item!r} is not name=value")
-        if value.lower() in ("true", "false"):
-            options[name] = value.lower() == "true"
-            continue
-        for kind in (int, float):
-            try:
-                options[name] = kind(value)
-                break
-            except ValueError:
-                continue
-        else:
-            options[name] = value
-    return options

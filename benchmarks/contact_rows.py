@@ -43,7 +43,7 @@ import numpy as np
 import tyro
 import warp as wp
 
-from benchmarks.common import parse_options
+from newton_skate.sim.config import parse_sim_options
 
 SCENARIOS = ("standing", "rolling", "fallen", "random")
 
@@ -311,7 +311,7 @@ def run_contact_rows(args: ContactRowsArgs) -> tuple[list[dict], list[dict], Pat
     unknown = [s for s in args.scenarios if s not in SCENARIOS]
     if unknown:
         raise ValueError(f"unknown scenarios {unknown}; choose from {SCENARIOS}")
-    parsed = [(text, parse_options(text)) for text in args.sets]
+    parsed = [(text, parse_sim_options(text)) for text in args.sets]
     summaries, stage_rows = [], []
     args.out_dir.mkdir(parents=True, exist_ok=True)
     path = args.out_dir / f"{args.tag}_contact_rows.csv"

@@ -30,7 +30,7 @@ import numpy as np
 import tyro
 import warp as wp
 
-from benchmarks.common import parse_options
+from newton_skate.sim.config import parse_sim_options
 
 OPTION_SETS = (
     "defaults",
@@ -111,7 +111,7 @@ class PhysicsOptionsArgs:
 
 def run_physics_options(args: PhysicsOptionsArgs) -> tuple[list[dict], Path]:
     """Measure every option set (a failing build is recorded, not raised); write the CSV; return rows and path."""
-    parsed = [(text, parse_options(text)) for text in args.sets]  # bad text fails before anything runs
+    parsed = [(text, parse_sim_options(text)) for text in args.sets]  # bad text fails before anything runs
     rows = []
     args.out_dir.mkdir(parents=True, exist_ok=True)
     path = args.out_dir / f"{args.tag}_physics_options.csv"

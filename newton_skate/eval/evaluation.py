@@ -78,6 +78,10 @@ class EvalArgs:
     took 31 min on 2 cores (2026-12-24); the other protocols have not been timed at full size on a CPU."""
     wheel_model: str = "slices:9"
     """Wheel collision model: slices:1, slices:3, slices:9, slices:15 (the asset's), sphere, barrel or mesh."""
+    sim: Annotated[tuple[str, ...], default_hint("the training settings", "NAME=VALUE [NAME=VALUE ...]")] = ()
+    """Simulator options of the Newton run, each ``name=value`` of a ``SimConfig`` field (e.g.
+    ``contact_solimp_dmin=0.95 contact_solimp_dmax=0.99``): a trained policy under other physics settings. The
+    MuJoCo twin keeps its own."""
     seed: int = 0
     """Seed of initial-state noise, pushes and the untrained policy."""
     device: Annotated[str | None, default_hint("cuda:0 when available, else cpu", "STR")] = None
@@ -107,6 +111,8 @@ class EvalPlan:
     out_dir: Path
     reduced: bool
     """True when the CPU default size replaced the protocols' own trial counts or durations."""
+    sim_options: dict
+    """``SimConfig`` fields of the Newton run (``--sim``)."""
 
 
 def resolve_protocols(args: EvalArgs) -> tuple[str, ...]:
@@ -160,6 +166,7 @@ def plan_evaluation(args: EvalArgs) -> EvalPlan:
     device = resolve_device(args.device)
     wheel_model = check_wheel_model(args.wheel_model)
     checkpoint = resolve_checkpoint(args)
+    sim_options = resolve_sim_options(args.sim)
     small = device == "cpu" and not args.full
     trials = CPU_DEFAULT_TRIALS if small and args.trials is None else args.trials
     time_scale = args.time_scale if args.time_scale is not None else CPU_DEFAULT_TIME_SCALE if small else 1.0
@@ -167,7 +174,27 @@ def plan_evaluation(args: EvalArgs) -> EvalPlan:
     out_dir = Path(args.out_root) / args.gait / (args.run_name or default_run_name(checkpoint))
     return EvalPlan(protocols=names, checkpoint=checkpoint, engine=engine, device=device, wheel_model=wheel_model,
                     trials=trials, time_scale=time_scale, out_dir=out_dir,
-                    reduced=small and (args.trials is None or args.time_scale is None))
+                    reduced=small and (args.trials is None or args.time_scale is None), sim_options=sim_options)
+
+
+EVALUATION_SETS = ("num_worlds", "device", "wheel_model")
+"""``SimConfig`` fields the evaluation sets itself (``--wheel-model``, ``--device``, each protocol's trials)."""
+
+
+def resolve_sim_options(items: tuple[str, ...]) -> dict:
+    """``--sim`` → checked ``SimConfig`` keyword arguments; ``CliError`` naming a bad or evaluation-owned field."""
+    from newton_skate.cli import CliError
+    from newton_skate.sim.config import SimConfig, check_solver_options, parse_sim_options
+
+    try:
+        options = parse_sim_options(" ".join(items))
+        owned = sorted(set(options) & set(EVALUATION_SETS))
+        if owned:
+            raise ValueError(f"{', '.join(owned)} is set by the evaluation itself (--wheel-model, --device, --trials)")
+        check_solver_options(SimConfig(**options))
+    except ValueError as error:
+        raise CliError(f"--sim: {error}") from None
+    return options
 
 
 def run_evaluation(args: EvalArgs) -> Path:
@@ -193,14 +220,15 @@ def _evaluate(args: EvalArgs, plan: EvalPlan) -> Path:
                               record_worlds=args.record_worlds)
     newton = NewtonEngine(args.gait, checkpoint=plan.checkpoint, wheel_model=plan.wheel_model, device=plan.device,
                           seed=args.seed, record_dir=out_dir / "recordings" if args.record_worlds > 0 else None,
-                          progress=args.progress)
+                          progress=args.progress, sim_options=plan.sim_options)
     engines: dict[str, dict] = {"newton": {}}
     timings: dict[str, float] = {}
 
     def meta(interrupted: bool) -> dict:
         finished = list(engines["newton"])
         return {"gait": args.gait, "checkpoint": str(plan.checkpoint) if plan.checkpoint else "untrained",
-                "wheel_model": plan.wheel_model, "device": plan.device, "seed": args.seed,
+                "wheel_model": plan.wheel_model, "sim_options": plan.sim_options, "device": plan.device,
+                "seed": args.seed,
                 "time_scale": plan.time_scale, "trials": plan.trials, "protocols": finished,
                 "dt": newton.contract["control_dt"], "wall_time_s": timings,
                 "recordings": [str(p.relative_to(out_dir)) for p in newton.recordings if p.is_file()],

@@ -33,8 +33,10 @@ class NewtonEngine:
 
     def __init__(self, gait: str, *, checkpoint: Path | None, wheel_model: str = "slices:9", device: str = "cpu",
                  seed: int = 0, record_dir: Path | None = None, record_every: int = 2, progress: bool = True,
-                 stochastic: bool = False):
+                 stochastic: bool = False, sim_options: dict | None = None):
         self.gait = gait
+        self.sim_options = dict(sim_options or {})
+        """``SimConfig`` fields of every env this engine builds (``evaluate.py --sim``)."""
         self.checkpoint = checkpoint
         self.wheel_model = wheel_model
         self.device = device
@@ -62,7 +64,14 @@ class NewtonEngine:
 
         cfg = GAITS[self.gait](evaluation=True)
         cfg.episode_length = float(episode_length)
-        return SkateEnv(cfg, num_envs=num_envs, wheel_model=self.wheel_model, device=self.device, seed=self.seed)
+        sim_cfg = None
+        if self.sim_options:
+            from newton_skate.sim.config import SimConfig
+
+            sim_cfg = SimConfig(num_worlds=num_envs, wheel_model=self.wheel_model, device=self.device,
+                                **self.sim_options)
+        return SkateEnv(cfg, num_envs=num_envs, wheel_model=self.wheel_model, device=self.device, seed=self.seed,
+                        sim_cfg=sim_cfg)
 
     def load_policy(self, env) -> None:
         """Build the rsl-rl runner on ``env`` once and take its inference policy (checkpoint actor if given)."""

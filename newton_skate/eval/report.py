@@ -261,7 +261,11 @@ def write_report(results: dict, out_dir: Path, figures: list[Path]) -> Path:
     lines = [f"# Evaluation: {meta['gait']} glide", "",
              f"- checkpoint: `{meta['checkpoint']}`", f"- engines: {', '.join(results['engines'])}",
              f"- wheel model: `{meta['wheel_model']}`, device `{meta['device']}`, seed {meta['seed']}, "
-             f"time scale {meta['time_scale']}", f"- control rate: {1.0 / meta['dt']:.0f} Hz", ""]
+             f"time scale {meta['time_scale']}", f"- control rate: {1.0 / meta['dt']:.0f} Hz"]
+    if meta.get("sim_options"):
+        options = " ".join(f"{k}={v}" for k, v in meta["sim_options"].items())
+        lines.append(f"- simulator options (Newton; the MuJoCo twin keeps its own): `{options}`")
+    lines.append("")
     for section in (_sweep_section, _push_velocity_section, _long_horizon_section, _support_section,
                     _robustness_section, _sim2sim_section):
         lines += section(results)

@@ -4,7 +4,7 @@ classes; the choices are explained in ``sim/simulator.py``'s docstring."""
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import newton
@@ -182,6 +182,42 @@ class SimConfig:
     def control_dt(self) -> float:
         """[s] policy period."""
         return self.physics_dt * self.decimation
+
+
+_TEXT_TYPES = {"int": int, "float": float, "str": str}
+
+
+def parse_sim_options(text: str) -> dict:
+    """``"name=value ..."`` → ``SimConfig`` keyword arguments, each value read as its field's type (int, float, bool,
+    str, ``none`` where the field allows None); ``""`` or ``defaults`` → {}. Raises ``ValueError`` naming an unknown
+    field, a field that text cannot set, or a value that does not read as its type."""
+    if text.strip() in ("", "defaults"):
+        return {}
+    annotations = {f.name: str(f.type) for f in fields(SimConfig)}
+    options = {}
+    for item in text.split():
+        name, sep, value = item.partition("=")
+        if not sep or name not in annotations:
+            raise ValueError(f"simulator option {item!r}: expected name=value with a SimConfig field "
+                             f"({', '.join(sorted(annotations))})")
+        kinds = [k.strip() for k in annotations[name].split("|")]
+        if "None" in kinds and value.lower() == "none":
+            options[name] = None
+            continue
+        kind = next(k for k in kinds if k != "None")
+        if kind == "bool":
+            if value.lower() not in ("true", "false"):
+                raise ValueError(f"simulator option {item!r}: {name} takes true or false")
+            options[name] = value.lower() == "true"
+        elif kind in _TEXT_TYPES:
+            try:
+                options[name] = _TEXT_TYPES[kind](value)
+            except ValueError:
+                raise ValueError(f"simulator option {item!r}: {value!r} is not a {kind}") from None
+        else:
+            raise ValueError(f"simulator option {item!r}: SimConfig.{name} ({annotations[name]}) cannot be set "
+                             "from text")
+    return options
 
 
 class ContactOverflowError(RuntimeError):

@@ -90,6 +90,25 @@ def test_unknown_protocol_and_missing_checkpoint_are_named(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+def test_bad_simulator_options_are_named_before_anything_runs(tmp_path):
+    for items, message in ((("solver_iters=3",), "solver_iters=3"), (("device=cuda:0",), "set by the evaluation"),
+                           (("contact_solimp_dmin=0.99",), "contact_solimp_dmin and contact_solimp_dmax"),
+                           (("solver_iterations=three",), "is not a int")):
+        with pytest.raises(ValueError, match=f"--sim: .*{message}"):
+            run_evaluation(EvalArgs(gait="pump", sim=items, out_root=tmp_path, **TINY))
+    assert not any(tmp_path.iterdir())
+
+
+def test_simulator_options_reach_the_evaluated_env():
+    from newton_skate.eval.newton_engine import NewtonEngine
+
+    engine = NewtonEngine("pump", checkpoint=None, device="cpu", progress=False,
+                          sim_options={"contact_solimp_dmin": 0.95, "contact_solimp_dmax": 0.99})
+    env = engine.make_env(num_envs=2, episode_length=1.0)
+    assert env.sim.cfg.contact_solimp_dmin == 0.95 and env.sim.cfg.num_worlds == 2
+    assert env.sim.solver.mjw_model.geom_solimp.numpy().reshape(-1, 5)[0, :2].tolist() == pytest.approx([0.95, 0.99])
+
+
 def test_every_gait_protocol_is_registered():
     for names in (entry.protocols for entry in GAITS.values()):
         assert set(names) <= set(PROTOCOLS)

@@ -37,6 +37,15 @@ def test_every_table_and_figure_is_written(tmp_path):
     assert saved["engines"]["newton"]["pump-sweep"]["per_command"]["0.10"]["completion_rate"] == 0.5
 
 
+def test_simulator_options_are_named_in_the_report(tmp_path):
+    results = _results(engines=("newton",))
+    write_outputs(results, tmp_path)
+    assert "simulator options" not in (tmp_path / "report.md").read_text()  # the training settings: no line
+    results["meta"]["sim_options"] = {"contact_solimp_dmin": 0.95, "contact_solimp_dmax": 0.99}
+    write_outputs(results, tmp_path)
+    assert "`contact_solimp_dmin=0.95 contact_solimp_dmax=0.99`" in (tmp_path / "report.md").read_text()
+
+
 def test_report_verb_redraws_from_metrics_json(tmp_path):
     write_outputs(_results(engines=("newton",)), tmp_path / "first")
     report(tmp_path / "first" / "metrics.json", tmp_path / "again")
