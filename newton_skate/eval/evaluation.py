@@ -191,7 +191,12 @@ def resolve_sim_options(items: tuple[str, ...]) -> dict:
         owned = sorted(set(options) & set(EVALUATION_SETS))
         if owned:
             raise ValueError(f"{', '.join(owned)} is set by the evaluation itself (--wheel-model, --device, --trials)")
-        check_solver_options(SimConfig(**options))
+        cfg = SimConfig(**options)
+        check_solver_options(cfg)
+        trained = SimConfig()
+        if abs(cfg.control_dt - trained.control_dt) > 1e-12:  # the policy would act at another rate than it learned
+            raise ValueError(f"physics_dt × decimation = {cfg.control_dt:g} s, not the {trained.control_dt:g} s "
+                             "control period the policies are trained at (change both to keep it)")
     except ValueError as error:
         raise CliError(f"--sim: {error}") from None
     return options
