@@ -166,22 +166,17 @@ while [ $i -lt ${#parts[@]} ]; do
       # random actions with the training resets at 16384 worlds; peak contacts / rows beside the capacities
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 1.5 --sync-every 100); fi
       run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --tag "${tag}_issue28" --out-dir "$out"; rc=$? ;;
-    skaters)
+    skaters|skaters_solimp)
       # what a relay chunk gets from a policy that skates (1.7x the rows of random actions on the CPU): the soak at
-      # 16384 worlds with each shipped policy acting, its env-steps/s and rows per world beside soak28's
+      # 16384 worlds with each shipped policy acting, its env-steps/s and rows per world beside soak28's;
+      # skaters_solimp with stiffer contacts (solimp dmin / dmax 0.95 / 0.99: 13-20 % fewer rows under the policies
+      # on the CPU, physics tests passing), what those rows buy beside the skaters rows of the same window
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 0.75 --sync-every 100); fi
+      extra=(); suffix=skaters
+      [ "$part" = skaters_solimp ] && extra=(--contact-solimp-dmin 0.95 --contact-solimp-dmax 0.99) && suffix=skaters_solimp
       for gait in pump push; do
         run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --gait "$gait" --checkpoint "policies/$gait" \
-          --tag "${tag}_${gait}_skaters" --out-dir "$out"; rc=$?
-      done ;;
-    skaters_solimp)
-      # the same soaks with stiffer contacts (solimp dmin / dmax 0.95 / 0.99: 13-20 % fewer rows under the policies on
-      # the CPU, physics tests passing): what the rows buy in env-steps/s beside the skaters rows of the same window
-      if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 0.75 --sync-every 100); fi
-      for gait in pump push; do
-        run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --gait "$gait" --checkpoint "policies/$gait" \
-          --contact-solimp-dmin 0.95 --contact-solimp-dmax 0.99 --tag "${tag}_${gait}_skaters_solimp" --out-dir "$out"
-        rc=$?
+          ${extra[@]+"${extra[@]}"} --tag "${tag}_${gait}_${suffix}" --out-dir "$out"; rc=$?
       done ;;
     big)
       # 32768 worlds: runs, or its row records the out-of-memory error (status column) before the first step

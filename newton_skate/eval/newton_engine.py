@@ -60,16 +60,12 @@ class NewtonEngine:
     def make_env(self, num_envs: int, episode_length: float):
         """Build an evaluation-config env with ``num_envs`` worlds whose episodes outlast ``episode_length`` [s]."""
         from newton_skate.env.skate_env import SkateEnv
+        from newton_skate.sim.config import SimConfig
         from newton_skate.tasks import GAITS
 
         cfg = GAITS[self.gait](evaluation=True)
         cfg.episode_length = float(episode_length)
-        sim_cfg = None
-        if self.sim_options:
-            from newton_skate.sim.config import SimConfig
-
-            sim_cfg = SimConfig(num_worlds=num_envs, wheel_model=self.wheel_model, device=self.device,
-                                **self.sim_options)
+        sim_cfg = SimConfig(num_worlds=num_envs, wheel_model=self.wheel_model, device=self.device, **self.sim_options)
         return SkateEnv(cfg, num_envs=num_envs, wheel_model=self.wheel_model, device=self.device, seed=self.seed,
                         sim_cfg=sim_cfg)
 
