@@ -3,8 +3,10 @@
 # budget; each arm's iterations.jsonl, config.json and log tail come back in $OUT/ab_<arm>.tar as soon as it ends.
 #
 #   bash benchmarks/gpu_ab.sh [--minutes M] [--envs N] [--seed S] [--out DIR] [--cache DIR] [--pack-cache] \
-#        [--results DIR] [--save-interval K] ARM_SPEC [ARM_SPEC ...]
+#        [--results DIR] [--save-interval K] [--trials N] ARM_SPEC [ARM_SPEC ...]
 #   --save-interval K: a checkpoint every K iterations (default: only the last; gpu_detach.sh snapshots them)
+#   --trials N: hand-over evaluation trials per command of the arms that hand over (16; 1 for a CPU dry run, where 16
+#              do not finish inside an arm's time cap)
 #   --results DIR: where the arms' logs are kept and tarred from (default benchmarks/results/<UTC stamp>_ab)
 #   ARM_SPEC = name:gait[:KEY=VALUE[;KEY=VALUE...]]   (train.py --set overrides, ";"-separated; none = the defaults;
 #              the key num_envs=N sets that arm's worlds instead of --envs; resume=DIR branches the arm off a relay
@@ -23,7 +25,7 @@
 set -uo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"; cd "$repo"
 minutes=5; envs=4096; seed=42; out="${OUT:-gpu_out}"; cache=.warp_cache; parts=.warp_cache_parts; pack_cache=0
-save_interval=1000000; arms=(); stamp_dir="benchmarks/results/$(date -u +%Y%m%d_%H%M)_ab"
+save_interval=1000000; trials=16; arms=(); stamp_dir="benchmarks/results/$(date -u +%Y%m%d_%H%M)_ab"
 while [ $# -gt 0 ]; do
   case "$1" in
     --minutes) minutes="$2"; shift 2 ;;
@@ -34,10 +36,12 @@ while [ $# -gt 0 ]; do
     --results) stamp_dir="$2"; shift 2 ;;
     --pack-cache) pack_cache=1; shift ;;
     --save-interval) save_interval="$2"; shift 2 ;;
+    --trials) trials="$2"; shift 2 ;;
     -*) echo "gpu_ab.sh: unknown option '$1'" >&2; exit 2 ;;
     *) arms+=("$1"); shift ;;
   esac
 done
+[[ $trials =~ ^[1-9][0-9]*$ ]] || { echo "gpu_ab.sh: --trials needs a positive whole number, got '$trials'" >&2; exit 2; }
 [ ${#arms[@]} -gt 0 ] || { echo "gpu_ab.sh: give at least one arm name:gait[:KEY=VALUE,...]" >&2; exit 2; }
 [ ${#arms[@]} -le 7 ] || { echo "gpu_ab.sh: at most 7 arms (8 files come back, one per arm)" >&2; exit 2; }
 for spec in "${arms[@]}"; do
@@ -84,9 +88,9 @@ run_arm() {
   local relay_dir="$relays_root/$name"
   if [ "$branch" = 1 ]; then  # a copy of the relay folder: the branch hands over to it, the relay stays as it is
     rm -rf "$relay_dir"; mkdir -p "$relays_root"; cp -r "$resume_dir" "$relay_dir"
-    resume=(--resume "$relay_dir"); handover=(--handover "$relay_dir")
+    resume=(--resume "$relay_dir"); handover=(--handover "$relay_dir" --handover-trials "$trials")
   elif [ "$branch" = 2 ]; then  # a fresh arm starts a new relay in an empty folder
-    rm -rf "$relay_dir"; mkdir -p "$relay_dir"; handover=(--handover "$relay_dir")
+    rm -rf "$relay_dir"; mkdir -p "$relay_dir"; handover=(--handover "$relay_dir" --handover-trials "$trials")
   fi
   timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --gait "$gait" --num-envs "$arm_envs" --seed "$seed" \
     --max-iterations 1000000 --max-minutes "$minutes" --save-interval "$save_interval" --run-name "$name" \

@@ -35,7 +35,8 @@ bash benchmarks/gpu_relay.sh "${fresh[@]}" "${save[@]}" --minutes "$minutes" --e
   "${gaits[@]}" & relay=$!
 if [ ${#arms[@]} -gt 0 ]; then
   sleep 5  # the relay first: its unpacked kernel cache (if carried) then serves the arms too
-  bash benchmarks/gpu_ab.sh "${save[@]}" --minutes "$minutes" --envs "$envs" "${arms[@]}" > /tmp/gpu_ab_stdout.log 2>&1
+  bash benchmarks/gpu_ab.sh "${save[@]}" --minutes "$minutes" --envs "$envs" --trials "$trials" "${arms[@]}" \
+    > /tmp/gpu_ab_stdout.log 2>&1
 fi
 wait $relay
 [ -f /tmp/gpu_ab_stdout.log ] && tail -n 20 /tmp/gpu_ab_stdout.log

@@ -20,6 +20,7 @@ Durations (the paper's where it gives them, ours otherwise), all multiplied by `
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, get_args
@@ -219,6 +220,21 @@ def is_moving(mean_speed: float | None, command: float) -> bool:
     return bool(mean_speed >= MOVING_SPEED_FRACTION * command)
 
 
+def speed_order_breaks(per_command: dict) -> list[dict]:
+    """Where the mean speed fails to rise with the command (the paper's Push claim): for each pair of neighbouring
+    commands, the higher one whose mean speed is not above the lower one's. A command without a finite mean speed
+    (every trial fell before the window) breaks the order. Empty: the speed rises through every command."""
+    ordered = sorted(per_command.values(), key=lambda stats: stats["command"])
+    breaks = []
+    for lower, higher in itertools.pairwise(ordered):
+        low, high = lower["speed"]["mean"], higher["speed"]["mean"]
+        finite = low is not None and high is not None and np.isfinite(low) and np.isfinite(high)
+        if not (finite and high > low):
+            breaks.append({"command": higher["command"], "speed": high,
+                           "lower_command": lower["command"], "lower_speed": low})
+    return breaks
+
+
 def _velocity_protocol(engine: Engine, plan: TrialPlan, speeds: tuple[float, ...], trials: int,
                        window_start: float, options: ProtocolOptions) -> dict:
     traces = engine.run(plan)
@@ -246,6 +262,7 @@ def _velocity_protocol(engine: Engine, plan: TrialPlan, speeds: tuple[float, ...
         "moving_commands": int(sum(c["moving"] for c in per_command.values())),
         "not_moving": not any(c["moving"] for c in per_command.values()),
         "coasting_commands": int(sum(c["coasting"] for c in per_command.values())),
+        "speed_order_breaks": speed_order_breaks(per_command),
     }
 
 

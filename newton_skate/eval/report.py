@@ -127,6 +127,23 @@ def _coasting_note(runs) -> list[str]:
             "it pushed off and stopped propelling, and survival and e_v here are those of a glide.", ""]
 
 
+def _speed_order_note(runs) -> list[str]:
+    """Whether each engine's mean speed rises through the commands (``speed_order_breaks``; the paper's Push claim),
+    naming every command where it does not; nothing for results written before the check existed."""
+    lines = []
+    for engine, m in runs:
+        if "speed_order_breaks" not in m:
+            continue
+        breaks = m["speed_order_breaks"]
+        if not breaks:
+            lines.append(f"Speed against the command ({engine}): rises through every command.")
+            continue
+        where = "; ".join(f"{b['command']:.2f} m/s: {_f(b['speed'])} ≤ {_f(b['lower_speed'])} "
+                          f"at {b['lower_command']:.2f}" for b in breaks)
+        lines.append(f"**The speed does not rise with the command** ({engine}; {where}).")
+    return [line for item in lines for line in (item, "")]
+
+
 def _not_moving_note(runs) -> list[str]:
     stood = [engine for engine, m in runs if m.get("not_moving")]
     if not stood:
@@ -157,7 +174,8 @@ def _sweep_section(results: dict) -> list[str]:
                          _tilt(c), _f(c["e_v"]), _f(c["e_omega"]),
                          _f(c["foot_separation"]["period"]["mean"], 2),
                          _f(c["foot_separation"]["amplitude"]["mean"], 3), _fell(c)])
-    return out + _not_moving_note(runs) + _coasting_note(runs) + _table(header, rows) + _fell_note(runs)
+    return (out + _not_moving_note(runs) + _coasting_note(runs) + _speed_order_note(runs) + _table(header, rows)
+            + _fell_note(runs))
 
 
 def _push_velocity_section(results: dict) -> list[str]:
@@ -175,7 +193,8 @@ def _push_velocity_section(results: dict) -> list[str]:
     rows = [[engine, key, _pm(c["speed"]), _moves(c), _trend(c), _pm(c["travel_distance"], 2), _f(c["e_v"]),
              _f(c["e_omega"]), _pm(c["duration"], 2), _f(c["completion_rate"], 2), _fell(c)]
             for engine, m in runs for key, c in m["per_command"].items()]
-    return out + _not_moving_note(runs) + _coasting_note(runs) + _table(header, rows) + _fell_note(runs)
+    return (out + _not_moving_note(runs) + _coasting_note(runs) + _speed_order_note(runs) + _table(header, rows)
+            + _fell_note(runs))
 
 
 def _long_horizon_section(results: dict) -> list[str]:

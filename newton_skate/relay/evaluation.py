@@ -12,7 +12,8 @@ Every command is flagged ``moving`` when the mean speed reaches half of it (``ev
 the whole evaluation ``not_moving`` when none is: a standing robot scores Pump completion ~1 and a Push e_v below
 the paper's, so a hand-over row is never read by completion and e_v alone. A moved-at command is also flagged
 ``coasting`` when its speed falls through the window faster than the glide loss allows (``is_coasting``: one push
-and a glide, as the Push policy of 2026-12-24 did), with the window's speed trend beside it.
+and a glide, as the Push policy of 2026-12-24 did), with the window's speed trend beside it; and the row says
+whether the mean speed rises from each command to the next (``eval_speed_rises``, ``speed_order_breaks``).
 
 48 worlds x 1000 control steps; ``time_scale`` < 1 shortens every duration (CPU tests). The reductions are
 ``eval/protocols.py``'s, so the numbers equal those of the full evaluation's rows for the same commands.
@@ -78,7 +79,8 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
             "double_support_fraction": stats["double_support_fraction"]["mean"],
         }
     return {"per_command": per_command, "trials": trials, "time_scale": time_scale, "horizon_s": plan.duration,
-            "not_moving": result["not_moving"], "wall_s": time.perf_counter() - start, "engine": engine}
+            "not_moving": result["not_moving"], "speed_order_breaks": result["speed_order_breaks"],
+            "wall_s": time.perf_counter() - start, "engine": engine}
 
 
 def evaluation_columns(gait: str, evaluation: dict) -> dict[str, float]:
@@ -103,6 +105,8 @@ def evaluation_columns(gait: str, evaluation: dict) -> dict[str, float]:
     row["eval_not_moving"] = int(evaluation["not_moving"])
     # one push and a glide also moves at a command: the window's speed trend says whether it kept propelling
     row["eval_coasting_commands"] = sum(bool(stats["coasting"]) for stats in evaluation["per_command"].values())
+    # the paper's Push claim: the speed reached rises with the command (1), or stalls or falls somewhere (0)
+    row["eval_speed_rises"] = int(not evaluation["speed_order_breaks"])
     row["eval_trials"] = evaluation["trials"]
     row["eval_time_scale"] = evaluation["time_scale"]
     row["eval_wall_s"] = evaluation["wall_s"]

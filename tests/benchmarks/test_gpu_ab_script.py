@@ -10,14 +10,14 @@ from .python3_recorder import install_python3_recorder, recorded_calls
 REPO = Path(__file__).resolve().parents[2]
 
 
-def run_ab(tmp_path: Path, *arms: str) -> list[list[str]]:
-    """Run gpu_ab.sh with a ``python3`` on PATH that records its arguments; return the train.py calls. Branch
-    relay folders (``handover=1``) go to ``tmp_path/relays``."""
+def run_ab(tmp_path: Path, *arms: str, options: tuple[str, ...] = ()) -> list[list[str]]:
+    """Run gpu_ab.sh (with ``options``) and a ``python3`` on PATH that records its arguments; return the train.py
+    calls. Branch relay folders (``handover=1``) go to ``tmp_path/relays``."""
     bin_dir, calls = install_python3_recorder(tmp_path)
     env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "AB_RELAYS": str(tmp_path / "relays")}
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--minutes", "1", "--envs", "64",
                              "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"),
-                             "--results", str(tmp_path / "results"), *arms],
+                             "--results", str(tmp_path / "results"), *options, *arms],
                             capture_output=True, text=True, env=env, timeout=60)
     assert result.returncode == 0, result.stderr
     rows = recorded_calls(calls)
@@ -71,6 +71,22 @@ def test_a_fresh_arm_with_handover_new_starts_a_relay_in_an_empty_folder(tmp_pat
     assert flag(call, "--set") == ["env.reward_weight_unit=step"]
     assert not (stale / "state.pt").exists()  # a new relay: nothing of an older arm is handed over to
     assert (tmp_path / "results" / "fresh" / "relay").is_dir()
+
+
+def test_trials_set_the_handover_evaluation_of_the_arms_that_hand_over(tmp_path):
+    source = tmp_path / "policies" / "push"
+    source.mkdir(parents=True)
+    arms = ("plain:pump", f"branch:push:resume={source};handover=1", "fresh:pump:handover=new")
+    by_name = {flag(call, "--run-name")[0]: call for call in run_ab(tmp_path, *arms)}
+    assert flag(by_name["branch"], "--handover-trials") == ["16"] == flag(by_name["fresh"], "--handover-trials")
+    assert flag(by_name["plain"], "--handover-trials") == []  # no hand-over, no evaluation
+    by_name = {flag(call, "--run-name")[0]: call for call in run_ab(tmp_path, *arms, options=("--trials", "1"))}
+    assert flag(by_name["branch"], "--handover-trials") == ["1"] == flag(by_name["fresh"], "--handover-trials")
+    for bad in ("0", "two"):
+        result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--trials", bad, "plain:pump"],
+                                capture_output=True, text=True, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+                                timeout=30)
+        assert result.returncode == 2 and f"--trials needs a positive whole number, got '{bad}'" in result.stderr
 
 
 def test_fresh_d_becomes_the_flag_and_needs_a_relay_folder(tmp_path):

@@ -119,6 +119,41 @@ def test_push_velocity_reduction_has_closed_form_metrics():
         assert c["alternation"]["mean"] == 1.0
 
 
+def _commands(speeds: dict) -> dict:
+    return {key: {"command": float(key), "speed": {"mean": value}} for key, value in speeds.items()}
+
+
+def test_speed_order_names_every_command_where_the_speed_does_not_rise():
+    # push_drv_lift_g3 on the paper's Push protocol (2026-12-24): it stalls at 0.2 and dips at 0.4
+    breaks = protocols.speed_order_breaks(_commands({"0.30": 0.474, "0.10": 0.097, "0.50": 0.563, "0.20": 0.092,
+                                                     "0.40": 0.425}))
+    assert [(b["command"], b["lower_command"]) for b in breaks] == [(0.2, 0.1), (0.4, 0.3)]
+    assert breaks[0]["speed"] == 0.092 and breaks[0]["lower_speed"] == 0.097
+    assert protocols.speed_order_breaks(_commands({"0.10": 0.1, "0.20": 0.2, "0.30": 0.3})) == []
+    # equal is not rising; a command where every trial fell before the window has no speed and breaks the order
+    assert len(protocols.speed_order_breaks(_commands({"0.10": 0.2, "0.20": 0.2}))) == 1
+    assert len(protocols.speed_order_breaks(_commands({"0.10": 0.1, "0.20": None, "0.30": 0.3}))) == 2
+    assert len(protocols.speed_order_breaks(_commands({"0.10": 0.1, "0.20": math.nan}))) == 1
+
+
+def test_velocity_protocols_report_the_speed_order():
+    # the synthetic robot follows every command with the same offset: its speed rises through all of them
+    assert protocols.push_velocity(SyntheticEngine(), ProtocolOptions(trials=1))["speed_order_breaks"] == []
+    assert protocols.pump_sweep(SyntheticEngine(), ProtocolOptions(trials=1))["speed_order_breaks"] == []
+    falling = protocols.push_velocity(ReversedEngine(), ProtocolOptions(trials=1))["speed_order_breaks"]
+    assert [b["command"] for b in falling] == [0.2, 0.3, 0.4, 0.5]
+
+
+class ReversedEngine(SyntheticEngine):
+    """The synthetic robot, but the faster the command the slower it goes (0.6 − v_cmd once the command is on)."""
+
+    def run(self, plan: TrialPlan) -> Traces:
+        traces = super().run(plan)
+        command = traces.command[..., 0]
+        traces.root_lin_vel[..., 0] = np.where(command > 0, 0.6 - command, 0.0)
+        return traces
+
+
 def test_push_support_reduction_finds_alternating_single_support():
     m = protocols.push_support(SyntheticEngine(), ProtocolOptions(trials=2))
     assert m["alternation"]["mean"] == 1.0

@@ -46,6 +46,24 @@ def test_simulator_options_are_named_in_the_report(tmp_path):
     assert "`contact_solimp_dmin=0.95 contact_solimp_dmax=0.99`" in (tmp_path / "report.md").read_text()
 
 
+def test_the_report_says_whether_the_speed_rises_with_the_command(tmp_path):
+    results = _results(engines=("newton",))
+    write_outputs(results, tmp_path)
+    text = (tmp_path / "report.md").read_text()
+    assert text.count("Speed against the command (newton): rises through every command.") == 2  # sweep, Push
+    push = results["engines"]["newton"]["push-velocity"]
+    push["per_command"]["0.20"]["speed"]["mean"] = 0.05  # below the 0.10 command's 0.12
+    push["speed_order_breaks"] = protocols.speed_order_breaks(push["per_command"])
+    write_outputs(results, tmp_path)
+    text = (tmp_path / "report.md").read_text()
+    assert "**The speed does not rise with the command** (newton; 0.20 m/s: 0.050 ≤ 0.120 at 0.10)." in text
+    # a metrics.json written before the check: no line either way
+    del push["speed_order_breaks"]
+    write_outputs(results, tmp_path)
+    text = (tmp_path / "report.md").read_text()
+    assert "does not rise" not in text and text.count("Speed against the command") == 1  # the sweep's line only
+
+
 def test_report_verb_redraws_from_metrics_json(tmp_path):
     write_outputs(_results(engines=("newton",)), tmp_path / "first")
     report(tmp_path / "first" / "metrics.json", tmp_path / "again")

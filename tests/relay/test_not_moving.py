@@ -35,3 +35,14 @@ def test_a_zero_action_policy_is_flagged_as_not_moving(gait):
     # a robot standing on both skates: no single support at any command, double support nearly throughout
     assert all(row[f"eval_single_support_{key}"] == 0.0 for key in per_command)
     assert all(row[f"eval_double_support_{key}"] > 0.9 for key in per_command)
+
+
+@pytest.mark.parametrize("engine_name, rises", [("SyntheticEngine", 1), ("ReversedEngine", 0)])
+def test_the_progress_row_says_whether_the_speed_rises_with_the_command(engine_name, rises):
+    from tests.eval import test_protocols
+
+    engine = getattr(test_protocols, engine_name)()
+    evaluation = handover_evaluation("push", None, trials=1, time_scale=0.5, engine=engine)
+    row = evaluation_columns("push", evaluation)
+    assert row["eval_speed_rises"] == rises
+    assert len(evaluation["speed_order_breaks"]) == (0 if rises else 2)  # 0.3 below 0.1, 0.5 below 0.3
