@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from newton_skate.eval.protocols import COASTING_DECELERATION
+from newton_skate.eval.protocols import COASTING_DECELERATION, speed_order_breaks
 
 FIGURES = ("speed_vs_command", "completion_vs_command", "tilt", "foot_separation", "support_phases",
            "long_horizon", "robustness")
@@ -129,12 +129,11 @@ def _coasting_note(runs) -> list[str]:
 
 def _speed_order_note(runs) -> list[str]:
     """Whether each engine's mean speed rises through the commands (``speed_order_breaks``; the paper's Push claim),
-    naming every command where it does not; nothing for results written before the check existed."""
+    naming every command where it does not. A metrics.json written before the check has the per-command speeds it
+    reads, so the report redrawn from it says the same."""
     lines = []
     for engine, m in runs:
-        if "speed_order_breaks" not in m:
-            continue
-        breaks = m["speed_order_breaks"]
+        breaks = m["speed_order_breaks"] if "speed_order_breaks" in m else speed_order_breaks(m["per_command"])
         if not breaks:
             lines.append(f"Speed against the command ({engine}): rises through every command.")
             continue

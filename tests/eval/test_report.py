@@ -57,11 +57,11 @@ def test_the_report_says_whether_the_speed_rises_with_the_command(tmp_path):
     write_outputs(results, tmp_path)
     text = (tmp_path / "report.md").read_text()
     assert "**The speed does not rise with the command** (newton; 0.20 m/s: 0.050 ≤ 0.120 at 0.10)." in text
-    # a metrics.json written before the check: no line either way
+    # a metrics.json written before the check holds the speeds: the redrawn report reads the order from them
     del push["speed_order_breaks"]
     write_outputs(results, tmp_path)
-    text = (tmp_path / "report.md").read_text()
-    assert "does not rise" not in text and text.count("Speed against the command") == 1  # the sweep's line only
+    assert "**The speed does not rise with the command** (newton; 0.20 m/s: 0.050 ≤ 0.120 at 0.10)." in (
+        tmp_path / "report.md").read_text()
 
 
 def test_report_verb_redraws_from_metrics_json(tmp_path):
