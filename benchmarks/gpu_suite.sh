@@ -7,6 +7,7 @@
 #   bash benchmarks/gpu_suite.sh sweep graph soak profile mixed   # any subset, in this order
 #   bash benchmarks/gpu_suite.sh skaters                 # the soak at 16384 worlds under each shipped policy, ~4 min
 #   bash benchmarks/gpu_suite.sh skaters skaters_solimp  # and again with stiffer contacts (fewer rows), ~8 min
+#   bash benchmarks/gpu_suite.sh skaters skaters_dt150   # and with 3 physics steps of 1/150 s per control step, ~8 min
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each
 #   bash benchmarks/gpu_suite.sh --tiny issue15          # the same parts at tiny sizes on the CPU (a typo check)
 #   bash benchmarks/gpu_suite.sh --pack-cache issue15    # also pack the Warp kernel cache into $OUT (free file slots)
@@ -166,14 +167,16 @@ while [ $i -lt ${#parts[@]} ]; do
       # random actions with the training resets at 16384 worlds; peak contacts / rows beside the capacities
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 1.5 --sync-every 100); fi
       run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --tag "${tag}_issue28" --out-dir "$out"; rc=$? ;;
-    skaters|skaters_solimp)
+    skaters|skaters_solimp|skaters_dt150)
       # what a relay chunk gets from a policy that skates (1.7x the rows of random actions on the CPU): the soak at
       # 16384 worlds with each shipped policy acting, its env-steps/s and rows per world beside soak28's;
-      # skaters_solimp with stiffer contacts (solimp dmin / dmax 0.95 / 0.99: 13-20 % fewer rows under the policies
-      # on the CPU, physics tests passing), what those rows buy beside the skaters rows of the same window
+      # skaters_solimp with stiffer contacts (solimp dmin / dmax 0.95 / 0.99: 1.05-1.07x on the H200, 2026-12-24);
+      # skaters_dt150 with 3 physics steps of 1/150 s per 0.02 s control step instead of 4 of 1/200 s (the physics
+      # tests pass with their numbers unchanged, CPU 2026-12-24), what a quarter fewer substeps buy
       if [ "$tiny" = 1 ]; then sizes=(--worlds 2 --steps 5); else sizes=(--worlds 16384 --steps 100000 --max-minutes 0.75 --sync-every 100); fi
-      extra=(); suffix=skaters
-      [ "$part" = skaters_solimp ] && extra=(--contact-solimp-dmin 0.95 --contact-solimp-dmax 0.99) && suffix=skaters_solimp
+      extra=(); suffix="$part"
+      [ "$part" = skaters_solimp ] && extra=(--sim contact_solimp_dmin=0.95 contact_solimp_dmax=0.99)
+      [ "$part" = skaters_dt150 ] && extra=(--sim physics_dt=0.006666666666666667 decimation=3)
       for gait in pump push; do
         run 150 python3 -m benchmarks.soak ${dev[@]+"${dev[@]}"} "${sizes[@]}" --gait "$gait" --checkpoint "policies/$gait" \
           ${extra[@]+"${extra[@]}"} --tag "${tag}_${gait}_${suffix}" --out-dir "$out"; rc=$?

@@ -43,8 +43,11 @@ OPTION_SETS = (
     "nconmax=80 njmax=320",
     "ground_contacts=wheels",
     "contact_solimp_dmin=0.95 contact_solimp_dmax=0.99",
+    "physics_dt=0.006666666666666667 decimation=3",
+    "physics_dt=0.01 decimation=2",
 )
-"""The simulator option sets of the GPU suite's variants (``benchmarks/gpu_suite.sh``), plus the CG solver."""
+"""The simulator option sets of the GPU suite's variants (``benchmarks/gpu_suite.sh``), plus the CG solver and
+fewer physics steps per 0.02 s control step (3 of 1/150 s passes; 2 of 1/100 s lifts a kicked skate's wheels)."""
 
 BOUNDS = {
     "rolling_error": (None, 0.01),

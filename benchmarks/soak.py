@@ -4,6 +4,7 @@
     python -m benchmarks.soak --steps 3000 --max-minutes 1.5         # a short one (the GPU suite's)
     python -m benchmarks.soak --device cpu --worlds 4 --steps 20     # CPU smoke
     python -m benchmarks.soak --device cpu --worlds 16 --steps 300 --checkpoint policies/pump   # a trained gait's rows
+    python -m benchmarks.soak --checkpoint policies/pump --sim contact_solimp_dmin=0.95 contact_solimp_dmax=0.99
 
 Checks, accumulated on the device every step (no host sync inside the loop, except every ``--sync-every`` steps
 for the time budget):
@@ -51,14 +52,11 @@ class SoakArgs:
     gait: str = pump_glide.NAME
     device: str | None = None
     seed: int = 0
-    ground_contacts: str = "all"
-    """``SimConfig.ground_contacts`` (``all`` or ``wheels``)."""
-    njmax: int | None = None
-    """Constraint rows per world; None: the simulator's default."""
-    contact_solimp_dmin: float | None = None
-    """``SimConfig.contact_solimp_dmin``; None: MuJoCo's 0.9."""
-    contact_solimp_dmax: float | None = None
-    """``SimConfig.contact_solimp_dmax``; None: MuJoCo's 0.95."""
+    sim: tuple[str, ...] = ()
+    """Simulator options, ``NAME=VALUE`` of ``SimConfig`` fields as in ``evaluate.py --sim`` (e.g.
+    ``contact_solimp_dmin=0.95 contact_solimp_dmax=0.99``, ``ground_contacts=wheels``, ``njmax=622``,
+    ``physics_dt=0.006666666666666667 decimation=3``); none: the defaults. With ``--checkpoint`` the control period
+    must stay the policies' 0.02 s."""
     checkpoint: Path | None = None
     """A policy that acts instead of random actions (a relay folder, run folder or ``model_<it>.pt``)."""
     max_restart_streak: int = 3
@@ -140,6 +138,29 @@ class SoakChecks:
         return report
 
 
+SOAK_SETS = ("num_worlds", "wheel_model", "device")
+"""``SimConfig`` fields the soak sets from its own flags (``--worlds``, ``--wheel-model``, ``--device``)."""
+
+
+def soak_sim_options(items: tuple[str, ...], *, policy: bool) -> dict:
+    """``--sim`` → checked ``SimConfig`` keyword arguments; ``ValueError`` naming a bad field, one the soak sets
+    itself, or (with a ``policy`` acting) a control period other than the policies' 0.02 s."""
+    from newton_skate.sim.config import SimConfig, check_control_period, check_solver_options, parse_sim_options
+
+    try:
+        options = parse_sim_options(" ".join(items))
+        owned = sorted(set(options) & set(SOAK_SETS))
+        if owned:
+            raise ValueError(f"{', '.join(owned)} is set by the soak itself (--worlds, --wheel-model, --device)")
+        cfg = SimConfig(**options)
+        check_solver_options(cfg)
+        if policy:
+            check_control_period(cfg)
+    except ValueError as error:
+        raise ValueError(f"--sim: {error}") from None
+    return options
+
+
 def run_soak(args: SoakArgs) -> dict:
     """Step the env with random actions, accumulate the checks on the device; return (and write) the report."""
     from newton_skate.env.skate_env import TERMINATION_NAMES, SkateEnv
@@ -150,14 +171,13 @@ def run_soak(args: SoakArgs) -> dict:
 
     if args.worlds < 1 or args.steps < 1:
         raise ValueError(f"--worlds and --steps must be >= 1, got {args.worlds} and {args.steps}")
+    options = soak_sim_options(args.sim, policy=args.checkpoint is not None)
     device = resolve_device(args.device)
     with shared_stream(device):
         motion = MotionDataset(default_dataset_path(args.gait), device=device, seed=args.seed)
         env = SkateEnv(GAITS[args.gait](), num_envs=args.worlds, device=device, seed=args.seed, motion=motion,
                        sim_cfg=SimConfig(num_worlds=args.worlds, wheel_model=args.wheel_model, device=device,
-                                         ground_contacts=args.ground_contacts, njmax=args.njmax,
-                                         contact_solimp_dmin=args.contact_solimp_dmin,
-                                         contact_solimp_dmax=args.contact_solimp_dmax))
+                                         **options))
         actions = _random_actions(env, count=16, seed=args.seed)
         policy = None
         if args.checkpoint is not None:
@@ -201,7 +221,7 @@ def run_soak(args: SoakArgs) -> dict:
 
     report = {
         "device": device, "worlds": args.worlds, "wheel_model": args.wheel_model, "gait": args.gait,
-        "actions": "random" if args.checkpoint is None else f"policy {args.checkpoint}",
+        "actions": "random" if args.checkpoint is None else f"policy {args.checkpoint}", "sim_options": options,
         "steps_requested": args.steps, "steps": steps_done, "seconds": seconds,
         "env_steps_per_s": args.worlds * steps_done / seconds,
         **checks.report(TERMINATION_NAMES, max_restart_streak=args.max_restart_streak),

@@ -184,7 +184,7 @@ EVALUATION_SETS = ("num_worlds", "device", "wheel_model")
 def resolve_sim_options(items: tuple[str, ...]) -> dict:
     """``--sim`` → checked ``SimConfig`` keyword arguments; ``CliError`` naming a bad or evaluation-owned field."""
     from newton_skate.cli import CliError
-    from newton_skate.sim.config import SimConfig, check_solver_options, parse_sim_options
+    from newton_skate.sim.config import SimConfig, check_control_period, check_solver_options, parse_sim_options
 
     try:
         options = parse_sim_options(" ".join(items))
@@ -193,10 +193,7 @@ def resolve_sim_options(items: tuple[str, ...]) -> dict:
             raise ValueError(f"{', '.join(owned)} is set by the evaluation itself (--wheel-model, --device, --trials)")
         cfg = SimConfig(**options)
         check_solver_options(cfg)
-        trained = SimConfig()
-        if abs(cfg.control_dt - trained.control_dt) > 1e-12:  # the policy would act at another rate than it learned
-            raise ValueError(f"physics_dt × decimation = {cfg.control_dt:g} s, not the {trained.control_dt:g} s "
-                             "control period the policies are trained at (change both to keep it)")
+        check_control_period(cfg)
     except ValueError as error:
         raise CliError(f"--sim: {error}") from None
     return options

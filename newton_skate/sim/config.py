@@ -220,6 +220,15 @@ def parse_sim_options(text: str) -> dict:
     return options
 
 
+def check_control_period(cfg: SimConfig) -> None:
+    """Raise ``ValueError`` if ``cfg``'s control period (``physics_dt × decimation``) is not the default's 0.02 s, at
+    which every policy here is trained: a trained policy would act at another rate than it learned."""
+    trained = SimConfig()
+    if abs(cfg.control_dt - trained.control_dt) > 1e-12:
+        raise ValueError(f"physics_dt × decimation = {cfg.control_dt:g} s, not the {trained.control_dt:g} s control "
+                         "period the policies are trained at (change both to keep it)")
+
+
 class ContactOverflowError(RuntimeError):
     """The solver dropped contacts or constraint rows; raise the buffer sizes."""
 

@@ -9,8 +9,20 @@ import torch
 
 from benchmarks.ceiling import CeilingArgs, run_ceiling
 from benchmarks.report import format_ceiling, format_options, read_csv
-from benchmarks.soak import LEARNER_INPUTS, SoakArgs, SoakChecks, run_soak
+from benchmarks.soak import LEARNER_INPUTS, SoakArgs, SoakChecks, run_soak, soak_sim_options
 from benchmarks.throughput import ThroughputArgs, parse_variant, run_throughput
+
+
+def test_soak_sim_options_are_checked_before_anything_is_built():
+    substeps = ("physics_dt=0.006666666666666667", "decimation=3")
+    assert soak_sim_options(substeps, policy=True) == {"physics_dt": 1 / 150, "decimation": 3}
+    assert soak_sim_options(("decimation=2",), policy=False) == {"decimation": 2}  # random actions have no rate
+    for items, policy, message in [(("decimation=2",), True, "control period the policies are trained at"),
+                                   (("num_worlds=4",), False, "set by the soak itself"),
+                                   (("bogus=1",), False, "expected name=value with a SimConfig field"),
+                                   (("cone=circle",), False, "SimConfig.cone must be")]:
+        with pytest.raises(ValueError, match=message):
+            soak_sim_options(items, policy=policy)
 
 
 @pytest.mark.slow  # 19 s on 2 cores at load 3 (2026-12-18): the MuJoCo Warp humanoid model's build
@@ -93,8 +105,9 @@ def test_soak_checks_count_what_they_should():
 
 @pytest.mark.slow
 def test_soak_cpu_smoke(tmp_path):
-    report = run_soak(SoakArgs(device="cpu", worlds=2, steps=4, out_dir=tmp_path, tag="smoke"))
+    report = run_soak(SoakArgs(device="cpu", worlds=2, steps=4, out_dir=tmp_path, tag="smoke", sim=("njmax=700",)))
     assert report["passed"], report["failures"]
+    assert report["njmax"] == 700 and report["sim_options"] == {"njmax": 700}  # --sim reached the simulator
     assert report["steps"] == 4 and report["overflow_worlds"] == 0
     # the robots stand on their wheels: contacts every step, at least 4 pyramidal rows per contact
     assert 8 <= report["contacts_max"] <= report["nconmax"]

@@ -3,6 +3,7 @@ nvidia-smi by a stand-in that names a GPU)."""
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 from pathlib import Path
 
@@ -60,13 +61,31 @@ def test_skaters_soaks_16384_worlds_under_each_shipped_policy(tmp_path):
         assert values(call, "--tag")[0].endswith(f"_{gait}_skaters")
 
 
+def sim_options(call: list[str]) -> list[str]:
+    """The NAME=VALUE items after ``--sim`` in one call."""
+    if "--sim" not in call:
+        return []
+    return list(itertools.takewhile(lambda arg: not arg.startswith("--"), call[call.index("--sim") + 1:]))
+
+
 def test_skaters_solimp_soaks_each_policy_with_stiffer_contacts(tmp_path):
     calls = run_suite(tmp_path, "skaters_solimp")
     assert [call[1] for call in calls] == ["benchmarks.soak", "benchmarks.soak"]
     for call, gait in zip(calls, ("pump", "push"), strict=True):
         assert values(call, "--checkpoint") == [f"policies/{gait}"] and values(call, "--worlds") == ["16384"]
-        assert values(call, "--contact-solimp-dmin") == ["0.95"] and values(call, "--contact-solimp-dmax") == ["0.99"]
+        assert sim_options(call) == ["contact_solimp_dmin=0.95", "contact_solimp_dmax=0.99"]
         assert values(call, "--tag")[0].endswith(f"_{gait}_skaters_solimp")
+
+
+def test_skaters_dt150_soaks_each_policy_with_three_substeps_per_control_step(tmp_path):
+    calls = run_suite(tmp_path, "skaters_dt150")
+    assert [call[1] for call in calls] == ["benchmarks.soak", "benchmarks.soak"]
+    for call, gait in zip(calls, ("pump", "push"), strict=True):
+        assert values(call, "--checkpoint") == [f"policies/{gait}"] and values(call, "--worlds") == ["16384"]
+        physics_dt, decimation = sim_options(call)
+        assert physics_dt.startswith("physics_dt=") and decimation == "decimation=3"
+        assert float(physics_dt.split("=")[1]) * 3 == 0.02  # the policies' control period, exactly
+        assert values(call, "--tag")[0].endswith(f"_{gait}_skaters_dt150")
 
 
 def test_skaters_soaks_leave_a_minute_past_their_budget_for_the_build(tmp_path):
