@@ -138,27 +138,19 @@ class SoakChecks:
         return report
 
 
-SOAK_SETS = ("num_worlds", "wheel_model", "device")
-"""``SimConfig`` fields the soak sets from its own flags (``--worlds``, ``--wheel-model``, ``--device``)."""
+SOAK_SETS = {"num_worlds": "--worlds", "wheel_model": "--wheel-model", "device": "--device"}
+"""``SimConfig`` fields the soak sets from its own flags."""
 
 
 def soak_sim_options(items: tuple[str, ...], *, policy: bool) -> dict:
     """``--sim`` → checked ``SimConfig`` keyword arguments; ``ValueError`` naming a bad field, one the soak sets
     itself, or (with a ``policy`` acting) a control period other than the policies' 0.02 s."""
-    from newton_skate.sim.config import SimConfig, check_control_period, check_solver_options, parse_sim_options
+    from newton_skate.sim.config import checked_sim_options
 
     try:
-        options = parse_sim_options(" ".join(items))
-        owned = sorted(set(options) & set(SOAK_SETS))
-        if owned:
-            raise ValueError(f"{', '.join(owned)} is set by the soak itself (--worlds, --wheel-model, --device)")
-        cfg = SimConfig(**options)
-        check_solver_options(cfg)
-        if policy:
-            check_control_period(cfg)
+        return checked_sim_options(items, owned=SOAK_SETS, keep_control_period=policy)
     except ValueError as error:
         raise ValueError(f"--sim: {error}") from None
-    return options
 
 
 def run_soak(args: SoakArgs) -> dict:

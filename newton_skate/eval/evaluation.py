@@ -177,26 +177,20 @@ def plan_evaluation(args: EvalArgs) -> EvalPlan:
                     reduced=small and (args.trials is None or args.time_scale is None), sim_options=sim_options)
 
 
-EVALUATION_SETS = ("num_worlds", "device", "wheel_model")
-"""``SimConfig`` fields the evaluation sets itself (``--wheel-model``, ``--device``, each protocol's trials)."""
+EVALUATION_SETS = {"num_worlds": "the evaluation itself (each protocol's trials)", "device": "--device",
+                   "wheel_model": "--wheel-model"}
+"""``SimConfig`` fields the evaluation sets itself, and from what."""
 
 
 def resolve_sim_options(items: tuple[str, ...]) -> dict:
     """``--sim`` → checked ``SimConfig`` keyword arguments; ``CliError`` naming a bad or evaluation-owned field."""
     from newton_skate.cli import CliError
-    from newton_skate.sim.config import SimConfig, check_control_period, check_solver_options, parse_sim_options
+    from newton_skate.sim.config import checked_sim_options
 
     try:
-        options = parse_sim_options(" ".join(items))
-        owned = sorted(set(options) & set(EVALUATION_SETS))
-        if owned:
-            raise ValueError(f"{', '.join(owned)} is set by the evaluation itself (--wheel-model, --device, --trials)")
-        cfg = SimConfig(**options)
-        check_solver_options(cfg)
-        check_control_period(cfg)
+        return checked_sim_options(items, owned=EVALUATION_SETS, keep_control_period=True)
     except ValueError as error:
         raise CliError(f"--sim: {error}") from None
-    return options
 
 
 def run_evaluation(args: EvalArgs) -> Path:

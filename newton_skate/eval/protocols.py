@@ -223,15 +223,14 @@ def is_moving(mean_speed: float | None, command: float) -> bool:
 def speed_order_breaks(per_command: dict) -> list[dict]:
     """Where the mean speed fails to rise with the command (the paper's Push claim): for each pair of neighbouring
     commands, the higher one whose mean speed is not above the lower one's. A command without a finite mean speed
-    (every trial fell before the window) breaks the order. Empty: the speed rises through every command."""
-    ordered = sorted(per_command.values(), key=lambda stats: stats["command"])
+    (every trial fell before the window) breaks the order. ``per_command`` is keyed by the command ("0.10": stats).
+    Empty: the speed rises through every command."""
+    ordered = sorted(((float(key), stats["speed"]["mean"]) for key, stats in per_command.items()), key=lambda c: c[0])
     breaks = []
-    for lower, higher in itertools.pairwise(ordered):
-        low, high = lower["speed"]["mean"], higher["speed"]["mean"]
+    for (lower_command, low), (command, high) in itertools.pairwise(ordered):
         finite = low is not None and high is not None and np.isfinite(low) and np.isfinite(high)
         if not (finite and high > low):
-            breaks.append({"command": higher["command"], "speed": high,
-                           "lower_command": lower["command"], "lower_speed": low})
+            breaks.append({"command": command, "speed": high, "lower_command": lower_command, "lower_speed": low})
     return breaks
 
 

@@ -229,6 +229,22 @@ def check_control_period(cfg: SimConfig) -> None:
                          "period the policies are trained at (change both to keep it)")
 
 
+def checked_sim_options(items: tuple[str, ...], *, owned: dict[str, str], keep_control_period: bool) -> dict:
+    """``NAME=VALUE`` items (a command line's ``--sim``) → checked ``SimConfig`` keyword arguments. ``owned`` maps
+    the fields the caller sets from its own flags to those flags. Raises ``ValueError`` naming an unknown field or
+    bad value (``parse_sim_options``), an owned field, a bad solver option, or, with ``keep_control_period`` (a
+    trained policy acts), a control period other than the policies' 0.02 s."""
+    options = parse_sim_options(" ".join(items))
+    taken = sorted(set(options) & set(owned))
+    if taken:
+        raise ValueError(f"{', '.join(taken)} is set by {', '.join(owned[name] for name in taken)} instead")
+    cfg = SimConfig(**options)
+    check_solver_options(cfg)
+    if keep_control_period:
+        check_control_period(cfg)
+    return options
+
+
 class ContactOverflowError(RuntimeError):
     """The solver dropped contacts or constraint rows; raise the buffer sizes."""
 

@@ -18,7 +18,7 @@ def test_soak_sim_options_are_checked_before_anything_is_built():
     assert soak_sim_options(substeps, policy=True) == {"physics_dt": 1 / 150, "decimation": 3}
     assert soak_sim_options(("decimation=2",), policy=False) == {"decimation": 2}  # random actions have no rate
     for items, policy, message in [(("decimation=2",), True, "control period the policies are trained at"),
-                                   (("num_worlds=4",), False, "set by the soak itself"),
+                                   (("num_worlds=4",), False, "num_worlds is set by --worlds instead"),
                                    (("bogus=1",), False, "expected name=value with a SimConfig field"),
                                    (("cone=circle",), False, "SimConfig.cone must be")]:
         with pytest.raises(ValueError, match=message):

@@ -91,7 +91,8 @@ def test_unknown_protocol_and_missing_checkpoint_are_named(tmp_path):
 
 
 def test_bad_simulator_options_are_named_before_anything_runs(tmp_path):
-    for items, message in ((("solver_iters=3",), "solver_iters=3"), (("device=cuda:0",), "set by the evaluation"),
+    for items, message in ((("solver_iters=3",), "solver_iters=3"),
+                           (("device=cuda:0",), "device is set by --device instead"),
                            (("contact_solimp_dmin=0.99",), "contact_solimp_dmin and contact_solimp_dmax"),
                            (("solver_iterations=three",), "is not a int"),
                            (("decimation=2",), "not the 0.02 s control period")):

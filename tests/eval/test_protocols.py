@@ -120,7 +120,7 @@ def test_push_velocity_reduction_has_closed_form_metrics():
 
 
 def _commands(speeds: dict) -> dict:
-    return {key: {"command": float(key), "speed": {"mean": value}} for key, value in speeds.items()}
+    return {key: {"speed": {"mean": value}} for key, value in speeds.items()}
 
 
 def test_speed_order_names_every_command_where_the_speed_does_not_rise():
