@@ -166,7 +166,8 @@ def plan_evaluation(args: EvalArgs) -> EvalPlan:
     device = resolve_device(args.device)
     wheel_model = check_wheel_model(args.wheel_model)
     checkpoint = resolve_checkpoint(args)
-    sim_options = resolve_sim_options(args.sim)
+    # the simulator the policy trained in (its --set sim. overrides), then --sim on top
+    sim_options = trained_sim_options(checkpoint) | resolve_sim_options(args.sim)
     small = device == "cpu" and not args.full
     trials = CPU_DEFAULT_TRIALS if small and args.trials is None else args.trials
     time_scale = args.time_scale if args.time_scale is not None else CPU_DEFAULT_TIME_SCALE if small else 1.0
@@ -180,6 +181,15 @@ def plan_evaluation(args: EvalArgs) -> EvalPlan:
 EVALUATION_SETS = {"num_worlds": "the evaluation itself (each protocol's trials)", "device": "--device",
                    "wheel_model": "--wheel-model"}
 """``SimConfig`` fields the evaluation sets itself, and from what."""
+
+
+def trained_sim_options(checkpoint: Path | None) -> dict:
+    """The ``SimConfig`` fields a checkpoint or relay state was trained with (``train.py --set sim.``; {} for none,
+    an untrained policy, or a checkpoint saved before the overrides were stored)."""
+    from newton_skate.checkpoints.files import stored_overrides
+    from newton_skate.training.overrides import sim_overrides
+
+    return {} if checkpoint is None else sim_overrides(stored_overrides(checkpoint))
 
 
 def resolve_sim_options(items: tuple[str, ...]) -> dict:

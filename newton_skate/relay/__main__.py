@@ -104,9 +104,12 @@ def _run(args) -> int:
             gait = read_state(args.path)["gait"]
         import warp as wp
 
+        from newton_skate.eval.evaluation import trained_sim_options
+
         device = args.device or ("cuda:0" if wp.is_cuda_available() else "cpu")
+        path = None if args.path is None else Path(args.path)
         result = handover_evaluation(gait, args.path, device=device, trials=args.trials, time_scale=args.time_scale,
-                                     stochastic=args.stochastic)
+                                     stochastic=args.stochastic, sim_options=trained_sim_options(path))
         result.pop("engine")
         print(json.dumps(result, indent=2))
     elif args.command == "plot":

@@ -40,11 +40,13 @@ HANDOVER_TRIALS = 16
 
 def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "cpu", trials: int = HANDOVER_TRIALS,
                         time_scale: float = 1.0, wheel_model: str = "slices:9", seed: int = 0,
-                        engine=None, stochastic: bool = False) -> dict:
+                        engine=None, stochastic: bool = False, sim_options: dict | None = None) -> dict:
     """Run the hand-over protocol on ``policy`` (relay folder, ``state.pt`` or rsl-rl checkpoint; None: untrained).
 
     Returns ``{"per_command": {"0.10": {"completion_rate", "tilt_rms_rad", "e_v", "mean_survival_s"}, ...},
     "trials", "time_scale", "wall_s", "engine"}`` (``engine`` is the ``NewtonEngine`` itself, for the export).
+    ``sim_options``: ``SimConfig`` fields of the evaluation's simulator (the ``sim.`` overrides the policy trained
+    with; none: the defaults).
     """
     from newton_skate.eval.newton_engine import NewtonEngine
     from newton_skate.tasks import GAITS
@@ -58,7 +60,8 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
     start = time.perf_counter()
     if engine is None:
         engine = NewtonEngine(gait, checkpoint=None if policy is None else Path(policy), wheel_model=wheel_model,
-                              device=device, seed=seed, record_dir=None, progress=False, stochastic=stochastic)
+                              device=device, seed=seed, record_dir=None, progress=False, stochastic=stochastic,
+                              sim_options=sim_options)
     options = ProtocolOptions(trials=trials, time_scale=time_scale, seed=seed, record_worlds=0)
     plan = speed_step_plan(f"{gait}-handover", HANDOVER_COMMANDS, trials, options)
     delay = STABILISE_TIME + (PUSH_STABLE_DELAY if GAITS[gait].handover_steady_delay else 0.0)

@@ -4,6 +4,10 @@ Keys are dotted paths into two dataclass trees:
 
 - ``env.<field>...`` the gait's task config (``newton_skate.tasks``: rewards, commands, resets, terminations, ...),
   e.g. ``env.reset.speed_tolerance=inf``, ``env.only_positive_rewards=false``;
+- ``sim.<field>`` the simulator config (``SimConfig``: solver, contacts, physics steps), e.g.
+  ``sim.contact_solimp_dmin=0.95``, ``sim.physics_dt=0.006666666666666667 sim.decimation=3`` (the control period
+  stays 0.02 s; the worlds, wheel model and device come from their own flags). The hand-over evaluation and
+  ``evaluate.py`` run a policy under the ``sim.`` overrides it was trained with (``sim_overrides``);
 - anything else (optionally prefixed ``learner.``) the learner config (``AMPRunnerCfg``), e.g.
   ``ppo.learning_rate=1e-4``, ``amp.learning_rate=5e-5``, ``init_noise_std=0.1``.
 
@@ -30,7 +34,10 @@ from typing import Any, Literal, get_args, get_origin
 from newton_skate.cli import CliError
 
 ENV_PREFIX = "env."
+SIM_PREFIX = "sim."
 LEARNER_PREFIX = "learner."
+SIM_FLAGS = {"num_worlds": "--num-envs", "wheel_model": "--wheel-model", "device": "--device"}
+"""``SimConfig`` fields a run sets from its own flags, not through ``--set sim.``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,6 +65,8 @@ def parse_override(text: str) -> Override:
                        "--set env.reset.speed_tolerance=inf")
     if key.startswith(ENV_PREFIX):
         tree, rest = "env", key[len(ENV_PREFIX):]
+    elif key.startswith(SIM_PREFIX):
+        tree, rest = "sim", key[len(SIM_PREFIX):]
     elif key.startswith(LEARNER_PREFIX):
         tree, rest = "learner", key[len(LEARNER_PREFIX):]
     else:
@@ -83,6 +92,25 @@ def changed_env_overrides(stored: list[str] | tuple[str, ...], merged: list[str]
     same value: what the resume changes in the task, its rewards included."""
     before = {o.key: o.text() for o in map(parse_override, stored)}
     return [o.text() for o in map(parse_override, merged) if o.tree == "env" and before.get(o.key) != o.text()]
+
+
+def sim_overrides(texts: list[str] | tuple[str, ...]) -> dict:
+    """The ``sim.`` overrides of ``texts`` (a run's ``--set`` list) as checked ``SimConfig`` keyword arguments ({}
+    without any). A ``CliError`` names a field set by its own flag, a bad solver option or a control period other
+    than 0.02 s, at which every policy, relay and evaluation here runs."""
+    from newton_skate.sim.config import SimConfig, check_control_period, check_solver_options
+
+    overrides = [o for o in map(parse_override, texts) if o.tree == "sim"]
+    for override in overrides:
+        if override.path[0] in SIM_FLAGS:
+            raise CliError(f"--set {override.text()}: set {override.path[0]} with {SIM_FLAGS[override.path[0]]}")
+    cfg = apply_overrides(SimConfig(), overrides, tree="sim")
+    try:
+        check_solver_options(cfg)
+        check_control_period(cfg)
+    except ValueError as error:
+        raise CliError(f"--set {' '.join(o.text() for o in overrides)}: {error}") from None
+    return {o.path[0]: getattr(cfg, o.path[0]) for o in overrides}
 
 
 def apply_overrides(root: Any, overrides: list[Override], *, tree: str) -> Any:

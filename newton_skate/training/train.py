@@ -129,13 +129,14 @@ def resolve_overrides(args) -> tuple[list[str], tuple[str, ...]]:
     from newton_skate.amp.runner_cfg import amp_runner_cfg
     from newton_skate.checkpoints.files import stored_overrides
     from newton_skate.tasks import GAITS
-    from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override
+    from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override, sim_overrides
 
     stored = stored_overrides(args.resume) if args.resume is not None else []
     texts = merge_overrides(stored, getattr(args, "overrides", ()))
     overrides = [parse_override(text) for text in texts]
     env_cfg = apply_overrides(GAITS[args.gait](), overrides, tree="env")
     apply_overrides(amp_runner_cfg(env_cfg), overrides, tree="learner")
+    sim_overrides(texts)
     return stored, tuple(texts)
 
 
@@ -167,8 +168,9 @@ def build_run(args: TrainArgs):
     from newton_skate.env.contract import policy_contract
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset
+    from newton_skate.sim.config import SimConfig
     from newton_skate.tasks import GAITS
-    from newton_skate.training.overrides import apply_overrides, parse_override
+    from newton_skate.training.overrides import apply_overrides, parse_override, sim_overrides
 
     if getattr(args, CHECKED, None) is None:  # built from code (tests, benchmarks), not through train.py's main
         check_train_args(args)
@@ -212,9 +214,10 @@ def build_run(args: TrainArgs):
     if on_gpu:
         torch.backends.cuda.matmul.allow_tf32 = args.tf32
         torch.backends.cudnn.allow_tf32 = args.tf32
-    env = SkateEnv(
-        env_cfg, num_envs=num_envs, wheel_model=args.wheel_model, device=device, seed=args.seed + rank, motion=dataset
-    )
+    sim_cfg = SimConfig(num_worlds=num_envs, wheel_model=args.wheel_model, device=device,
+                        **sim_overrides(args.overrides))
+    env = SkateEnv(env_cfg, num_envs=num_envs, wheel_model=args.wheel_model, device=device, seed=args.seed + rank,
+                   motion=dataset, sim_cfg=sim_cfg)
     contract = policy_contract(env)
     train_cfg = build_train_cfg(learner, env_cfg.actions.action_scale)
     if rank == 0:

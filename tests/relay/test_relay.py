@@ -20,6 +20,7 @@ from newton_skate.training.train import TrainArgs, build_run, run_train
 
 STEPS = 4
 ENVS = 8
+SUBSTEPS = ("sim.physics_dt=0.006666666666666667", "sim.decimation=3")
 
 
 def tiny_args(root: Path, run: str, **overrides) -> TrainArgs:
@@ -40,7 +41,8 @@ def relay(tmp_path_factory):
     rows_first = list(csv.DictReader((policies / "progress.csv").open()))
     snapshot = root / "after_first"
     shutil.copytree(policies, snapshot)
-    second = run_train(tiny_args(root, "c2", resume=policies, handover=policies))
+    # chunk 2 trains in another simulator (3 physics steps per control step): the relay keeps its sim. overrides
+    second = run_train(tiny_args(root, "c2", resume=policies, handover=policies, overrides=SUBSTEPS))
     return {"root": root, "policies": policies, "first": first, "second": second, "state1": after_first,
             "rows1": rows_first, "snapshot": snapshot}
 
@@ -137,6 +139,12 @@ def test_progress_rows_and_handover_evaluation(relay):
     for key in ("mean_task_reward", "mean_style_reward", "d_ref_minus_d_pi", "action_std"):
         assert math.isfinite(float(second[key])), key
     assert float(second["onnx_max_abs_error"]) < 1e-4
+    # what the hand-over evaluation (and evaluate.py) read back to run the policy in the simulator it trained in
+    from newton_skate.eval.evaluation import trained_sim_options
+
+    assert all(item in second["overrides"].split() for item in SUBSTEPS) and first["overrides"] == ""
+    assert trained_sim_options(relay["policies"]) == {"physics_dt": 1 / 150, "decimation": 3}
+    assert trained_sim_options(relay["snapshot"]) == {}
     files = {p.name: p.stat().st_size for p in relay["policies"].iterdir()}
     assert {"policy.onnx", "policy_contract.json", "state.pt", "progress.csv"} <= files.keys()
     assert sum(files.values()) < 10e6  # the budget per gait

@@ -11,7 +11,7 @@ import pytest
 from newton_skate.amp.runner_cfg import amp_runner_cfg
 from newton_skate.cli import CliError
 from newton_skate.tasks import GAITS
-from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override
+from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override, sim_overrides
 from newton_skate.training.train import TrainArgs, build_run, check_train_args
 
 
@@ -54,6 +54,21 @@ def test_a_bad_override_is_one_clear_error(text, message):
     assert message in str(error.value), str(error.value)
 
 
+def test_sim_overrides_are_checked_simulator_options():
+    texts = ["sim.physics_dt=0.006666666666666667", "env.reset.speed_tolerance=0.05", "sim.decimation=3"]
+    assert parse_override(texts[0]).tree == "sim"
+    assert sim_overrides(texts) == {"physics_dt": 1 / 150, "decimation": 3}
+    assert sim_overrides(["env.reset.speed_tolerance=0.05"]) == {}
+    for text, message in [("sim.num_worlds=4", "set num_worlds with --num-envs"),
+                          ("sim.decimation=2", "not the 0.02 s control period"),
+                          ("sim.solver_iters=3", "nearest key: sim.solver_iterations"),
+                          ("sim.cone=circle", "SimConfig.cone must be"),
+                          ("sim.contact_solimp_dmin=high", "not a float")]:
+        with pytest.raises(CliError) as error:
+            sim_overrides([text])
+        assert message in str(error.value), str(error.value)
+
+
 def test_a_resume_keeps_the_stored_overrides_and_a_key_given_again_takes_its_new_value():
     merged = merge_overrides(["ppo.learning_rate=1e-4", "env.reset.speed_tolerance=0.05"],
                              ["learner.ppo.learning_rate=3e-4", "amp.learning_rate=1e-5"])
@@ -63,15 +78,22 @@ def test_a_resume_keeps_the_stored_overrides_and_a_key_given_again_takes_its_new
 
 @pytest.mark.slow
 def test_set_round_trips_into_config_json_and_a_resumed_run(tmp_path: Path):
-    given = ("ppo.learning_rate=1e-4", "env.reset.speed_tolerance=0.05")
+    substeps = ("sim.physics_dt=0.006666666666666667", "sim.decimation=3")
+    given = ("ppo.learning_rate=1e-4", "env.reset.speed_tolerance=0.05", *substeps)
     args = TrainArgs(gait="pump", num_envs=2, max_iterations=1, num_steps_per_env=2, device="cpu",
                      log_root=tmp_path, run_name="first", seed=1, save_interval=1, overrides=given)
     check_train_args(args)
     env, runner, _, log_dir, learner = build_run(args)
     assert runner.alg.learning_rate == 1e-4 and env.cfg.reset.speed_tolerance == 0.05
+    assert env.sim.cfg.decimation == 3 and env.sim.cfg.physics_dt == 1 / 150 and env.dt == pytest.approx(0.02)
     runner.learn(learner.max_iterations)
     config = json.loads((log_dir / "config.json").read_text())
-    assert config["args"]["overrides"] == ["learner.ppo.learning_rate=1e-4", "env.reset.speed_tolerance=0.05"]
+    assert config["args"]["overrides"] == ["learner.ppo.learning_rate=1e-4", "env.reset.speed_tolerance=0.05",
+                                           *substeps]
+    # the checkpoint carries them, so the hand-over and evaluate.py run the policy in the simulator it trained in
+    from newton_skate.eval.evaluation import trained_sim_options
+
+    assert trained_sim_options(log_dir / "model_0.pt") == {"physics_dt": 1 / 150, "decimation": 3}
     assert config["learner"]["algorithm"]["learning_rate"] == 1e-4
     assert config["env"]["reset"]["speed_tolerance"] == 0.05
     env.close()
@@ -82,8 +104,9 @@ def test_set_round_trips_into_config_json_and_a_resumed_run(tmp_path: Path):
     check_train_args(resumed)
     env, runner, _, log_dir, _ = build_run(resumed)
     assert env.cfg.reset.speed_tolerance == 0.05 and env.cfg.reset.joint_noise == 0.05
+    assert env.sim.cfg.decimation == 3  # the stored sim. overrides too
     config = json.loads((log_dir / "config.json").read_text())
     assert config["args"]["overrides"] == ["learner.ppo.learning_rate=1e-4", "env.reset.speed_tolerance=0.05",
-                                           "env.reset.joint_noise=0.05"]
+                                           *substeps, "env.reset.joint_noise=0.05"]
     assert runner.config_overrides == config["args"]["overrides"]
     env.close()
