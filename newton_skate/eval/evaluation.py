@@ -187,7 +187,7 @@ def trained_sim_options(checkpoint: Path | None) -> dict:
     """The ``SimConfig`` fields a checkpoint or relay state was trained with (``train.py --set sim.``; {} for none,
     an untrained policy, or a checkpoint saved before the overrides were stored)."""
     from newton_skate.checkpoints.files import stored_overrides
-    from newton_skate.training.overrides import sim_overrides
+    from newton_skate.overrides import sim_overrides
 
     return {} if checkpoint is None else sim_overrides(stored_overrides(checkpoint))
 

@@ -193,8 +193,8 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
     evaluation = None
     if evaluate:
         from newton_skate.checkpoints.files import stored_overrides
+        from newton_skate.overrides import sim_overrides
         from newton_skate.relay.evaluation import handover_evaluation
-        from newton_skate.training.overrides import sim_overrides
 
         # under the simulator the chunk trained in (its --set sim. overrides), like the env it trained in
         evaluation = handover_evaluation(gait, checkpoint, device=device, trials=trials, time_scale=time_scale,

@@ -109,7 +109,7 @@ def check_train_args(args) -> None:
         raise CliError(f"--log-root {args.log_root} is a file, not a folder")
     stored, args.overrides = resolve_overrides(args)
     # checked once: build_run reads what was resolved here instead of checking again (and reading the state again)
-    from newton_skate.training.overrides import changed_env_overrides
+    from newton_skate.overrides import changed_env_overrides
 
     object.__setattr__(args, CHECKED, {"discriminator": discriminator_overrides(args),
                                        "changed_env": changed_env_overrides(stored, args.overrides)})
@@ -128,8 +128,8 @@ def resolve_overrides(args) -> tuple[list[str], tuple[str, ...]]:
     is built."""
     from newton_skate.amp.runner_cfg import amp_runner_cfg
     from newton_skate.checkpoints.files import stored_overrides
+    from newton_skate.overrides import apply_overrides, merge_overrides, parse_override, sim_overrides
     from newton_skate.tasks import GAITS
-    from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override, sim_overrides
 
     stored = stored_overrides(args.resume) if args.resume is not None else []
     texts = merge_overrides(stored, getattr(args, "overrides", ()))
@@ -168,9 +168,9 @@ def build_run(args: TrainArgs):
     from newton_skate.env.contract import policy_contract
     from newton_skate.env.skate_env import SkateEnv
     from newton_skate.motion.dataset import MotionDataset
+    from newton_skate.overrides import apply_overrides, parse_override, sim_overrides
     from newton_skate.sim.config import SimConfig
     from newton_skate.tasks import GAITS
-    from newton_skate.training.overrides import apply_overrides, parse_override, sim_overrides
 
     if getattr(args, CHECKED, None) is None:  # built from code (tests, benchmarks), not through train.py's main
         check_train_args(args)

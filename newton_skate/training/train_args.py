@@ -147,7 +147,7 @@ class DiscriminatorOptions:
 @dataclass(kw_only=True)
 class ConfigOptions:
     """Any field of the gait config (``env.``) or the learner config (``ppo.``, ``amp.``, ...): see
-    newton_skate/training/overrides.py and docs/cli.md."""
+    newton_skate/overrides.py and docs/cli.md."""
 
     overrides: Annotated[tuple[str, ...], tyro.conf.arg(name="set", metavar="KEY=VALUE"),
                          tyro.conf.UseAppendAction] = ()

@@ -11,7 +11,7 @@ import torch
 
 from newton_skate import REPO_ROOT
 from newton_skate.amp.value_refit import output_layer, solve_fixed_point
-from newton_skate.training.overrides import changed_env_overrides
+from newton_skate.overrides import changed_env_overrides
 from newton_skate.training.train import TrainArgs, build_run, check_train_args
 
 GAMMA, LAM = 0.99, 0.95

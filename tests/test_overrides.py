@@ -10,8 +10,8 @@ import pytest
 
 from newton_skate.amp.runner_cfg import amp_runner_cfg
 from newton_skate.cli import CliError
+from newton_skate.overrides import apply_overrides, merge_overrides, parse_override, sim_overrides
 from newton_skate.tasks import GAITS
-from newton_skate.training.overrides import apply_overrides, merge_overrides, parse_override, sim_overrides
 from newton_skate.training.train import TrainArgs, build_run, check_train_args
 
 
