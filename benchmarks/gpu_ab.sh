@@ -21,7 +21,8 @@
 #         pump_new:pump  'pump_old:pump:env.reset.speed_tolerance=0.05;ppo.learning_rate=1e-3'  pump_16k:pump:num_envs=16384
 #
 # Unpack here with: tar -xf <files_at>/ab_<arm>.tar  (writes benchmarks/results/<stamp>_ab/<arm>/...), then
-# python -m benchmarks.ab_report benchmarks/results/<stamp>_ab.
+# python -m benchmarks.branch_points keep benchmarks/results/<stamp>_ab/*/relay (the ignored state and ONNX outlive
+# the checkout only in git history) and python -m benchmarks.ab_report benchmarks/results/<stamp>_ab.
 set -uo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"; cd "$repo"
 minutes=5; envs=4096; seed=42; out="${OUT:-gpu_out}"; cache=.warp_cache; parts=.warp_cache_parts; pack_cache=0
