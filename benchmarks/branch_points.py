@@ -1,13 +1,16 @@
-"""Keep an A/B arm's relay state in git history, out of the tree every GPU call carries.
+"""Keep an A/B arm's relay state (and the GPU kernel cache) in git history, out of the tree every GPU call carries.
 
     python -m benchmarks.branch_points keep benchmarks/results/<stamp>_ab/<arm>/relay [...]
+    python -m benchmarks.branch_points keep .warp_cache_parts
     python -m benchmarks.branch_points restore benchmarks/results/<stamp>_ab/<arm>/relay [...]
     python -m benchmarks.branch_points list
 
 An arm's ``relay/state.pt`` and ``policy.onnx`` (~7 MB) are git-ignored: every tracked byte travels with each
 device call (64 MiB in all, the wheel parts and kernel cache included), so the tree cannot hold them. Ignored
 files do not outlive the checkout, though: the twelfth session's branch point (``push_drv_lift_g3``) was lost
-that way, and the next window's arms that resumed it had nothing to start from.
+that way, and the next window's arms that resumed it had nothing to start from. The GPU kernel cache a window
+brings back (``.warp_cache_parts/warp_cache.tgz.part*``, ~16 MiB, saves ~2 minutes of the next window's compile) is
+ignored for the same reason and was lost the same way; a folder of cache parts is kept like a relay folder.
 
 ``keep`` makes two commits: one adds the files (``git add -f``), the next removes them from the index again and
 appends their rows (path, sha256, bytes, the first commit) to ``benchmarks/results/branch_points.csv``. The files
@@ -27,6 +30,8 @@ from pathlib import Path
 
 KEPT_FILES = ("state.pt", "policy.onnx")
 """The git-ignored files of a relay folder; ``state.pt`` is required, the ONNX kept when present."""
+CACHE_PARTS = "warp_cache.tgz.part*"
+"""The files of a kernel-cache folder (``python -m newton_skate.relay pack-cache``'s parts)."""
 
 LEDGER = Path("benchmarks/results/branch_points.csv")
 LEDGER_FIELDS = ("path", "sha256", "bytes", "commit", "kept_at")
@@ -72,18 +77,27 @@ def read_ledger(repo: Path) -> list[dict[str, str]]:
     return rows
 
 
+def kept_files(repo: Path, folder: Path) -> list[Path]:
+    """The ignored files ``keep`` takes from a folder (repository-relative): a relay folder's state and ONNX, or a
+    kernel-cache folder's parts; a ``BranchPointError`` names a folder that is neither."""
+    relative = _relative(repo, folder)
+    if (repo / relative / KEPT_FILES[0]).is_file():
+        return [relative / name for name in KEPT_FILES if (repo / relative / name).is_file()]
+    parts = sorted((repo / relative).glob(CACHE_PARTS))
+    if parts:
+        return [relative / part.name for part in parts]
+    raise BranchPointError(f"{relative}: no {KEPT_FILES[0]} and no {CACHE_PARTS} to keep (is it an arm's relay "
+                           "folder or .warp_cache_parts?)")
+
+
 def keep(folders: list[Path], repo: Path | None = None) -> str:
-    """Commit the relay folders' ignored files into history, then take them out of the tree; returns the commit."""
+    """Commit the folders' ignored files (``kept_files``) into history, then take them out of the tree; returns the
+    commit."""
     repo = _repo_root(repo or Path.cwd())
     if str(_git(repo, "diff", "--cached", "--name-only")).strip():
         raise BranchPointError("the index holds staged changes: commit or unstage them first, so that the "
                                "branch-point commits hold only the kept files")
-    files: list[Path] = []
-    for folder in folders:
-        relative = _relative(repo, folder)
-        if not (repo / relative / KEPT_FILES[0]).is_file():
-            raise BranchPointError(f"{relative}: no {KEPT_FILES[0]} to keep (is it an arm's relay folder?)")
-        files += [relative / name for name in KEPT_FILES if (repo / relative / name).is_file()]
+    files = [path for folder in folders for path in kept_files(repo, folder)]
     names = [str(path) for path in files]
     tracked = str(_git(repo, "ls-files", "--", *names)).split()
     if tracked:
@@ -137,10 +151,11 @@ def restore(folders: list[Path], repo: Path | None = None) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.branch_points", description=__doc__.split("\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
-    for name, text in (("keep", "commit relay folders' state and ONNX into history"),
-                       ("restore", "write relay folders' state and ONNX back from history")):
+    for name, text in (("keep", "commit relay folders' state and ONNX (or cache parts) into history"),
+                       ("restore", "write them back from history")):
         sub = commands.add_parser(name, help=text)
-        sub.add_argument("folders", nargs="+", type=Path, help="relay folders, e.g. <stamp>_ab/<arm>/relay")
+        sub.add_argument("folders", nargs="+", type=Path,
+                         help="relay folders (<stamp>_ab/<arm>/relay) or .warp_cache_parts")
     commands.add_parser("list", help="print the ledger")
     args = parser.parse_args(argv)
     try:

@@ -54,7 +54,7 @@ def test_kept_files_leave_the_tree_and_come_back_from_history(repo):
 def test_a_folder_without_state_or_with_staged_work_is_refused(repo):
     empty = repo / "results" / "20261224_ab" / "pump" / "relay"
     empty.mkdir(parents=True)
-    with pytest.raises(BranchPointError, match="no state.pt"):
+    with pytest.raises(BranchPointError, match="no state.pt and no warp_cache"):
         keep([empty], repo=repo)
     (repo / "notes.md").write_text("draft")
     _git(repo, "add", "notes.md")
@@ -80,3 +80,19 @@ def test_restore_names_an_unkept_folder_and_a_ledger_that_disagrees(repo, capsys
     monkeypatch.chdir(repo)
     assert main(["restore", "results/20261224_ab/push_g3/relay"]) == 1  # the CLI reports, never raises
     assert "sha256 differs" in capsys.readouterr().err
+
+
+def test_the_kernel_cache_parts_are_kept_and_restored_like_a_relay_folder(repo):
+    parts = repo / ".warp_cache_parts"
+    parts.mkdir()
+    (repo / ".gitignore").write_text((repo / ".gitignore").read_text() + "/.warp_cache_parts/\n")
+    _git(repo, "commit", "-q", "-am", "ignore the cache parts")
+    for index, payload in enumerate((b"first-half", b"second-half")):
+        (parts / f"warp_cache.tgz.part{index:02d}").write_bytes(payload)
+    keep([parts], repo=repo)
+    assert sorted(row["path"] for row in read_ledger(repo)) == [".warp_cache_parts/warp_cache.tgz.part00",
+                                                                ".warp_cache_parts/warp_cache.tgz.part01"]
+    for part in parts.iterdir():
+        part.unlink()
+    restore([parts], repo=repo)
+    assert (parts / "warp_cache.tgz.part01").read_bytes() == b"second-half"
