@@ -158,8 +158,9 @@ def check_compatible(path: Path, gait: str) -> int:
 def apply_results(files_at: Path, repo: Path) -> None:
     """Extract ``relay_<gait>.tar`` (policies/<gait>/*, logs/relay/<run>/*) into ``repo`` and move the Warp cache
     parts into ``repo/.warp_cache_parts/`` (replacing older parts), printing what changed."""
-    import shutil
     import tarfile
+
+    from newton_skate.relay.warp_cache import install_parts
 
     if not files_at.is_dir():
         raise FileNotFoundError(f"{files_at} does not exist")
@@ -178,12 +179,7 @@ def apply_results(files_at: Path, repo: Path) -> None:
         gaits = sorted({n.split("/")[1] for n in names if n.startswith("policies/") and n.count("/") >= 1})
         print(f"extracted {path.name}: {len(names)} entries into {repo} (policies/{', policies/'.join(gaits)})")
     if parts:
-        target = repo / ".warp_cache_parts"
-        if target.is_dir():
-            shutil.rmtree(target)
-        target.mkdir(parents=True)
-        for part in parts:
-            shutil.copy(part, target / part.name)
+        target = install_parts(parts, repo)
         print(f"copied {len(parts)} Warp cache part(s) to {target} (name it in the next run's carry)")
 
 

@@ -11,13 +11,15 @@ by default. Module ids hash the kernel source, options and Warp version, so a ca
 is simply not hit (no wrong binaries).
 
 ``pack(cache_dir, out_dir)`` writes ``warp_cache.tgz.part00``, ``part01``, ... (each <= ``PART_BYTES``);
-``unpack(parts_dir, cache_dir)`` concatenates and extracts them.
+``unpack(parts_dir, cache_dir)`` concatenates and extracts them; ``install_parts(parts, repo)`` puts parts that came
+back from a GPU machine into ``repo/.warp_cache_parts/`` (replacing older ones), where the next window carries them.
 """
 
 from __future__ import annotations
 
 import io
 import os
+import shutil
 import tarfile
 from pathlib import Path
 
@@ -70,3 +72,17 @@ def unpack(parts_dir: str | os.PathLike, cache_dir: str | os.PathLike) -> int:
     except (tarfile.TarError, EOFError, OSError) as error:
         raise ValueError(f"the cache parts in {parts_dir} are incomplete or corrupted ({error})") from error
     return len(members)
+
+
+def install_parts(parts: list[Path], repo: str | os.PathLike) -> Path:
+    """Copy cache parts (from a GPU call's files) into ``repo/.warp_cache_parts/``, replacing the older parts (a cache
+    is one set of parts: mixing two would not join); returns that folder."""
+    if not parts:
+        raise ValueError("no warp_cache.tgz.partNN to install")
+    target = Path(repo) / ".warp_cache_parts"
+    if target.is_dir():
+        shutil.rmtree(target)
+    target.mkdir(parents=True)
+    for part in sorted(parts, key=lambda path: path.name):
+        shutil.copy(part, target / part.name)
+    return target
