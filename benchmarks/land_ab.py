@@ -69,6 +69,9 @@ def land(files_at: list[Path], repo: Path, *, commit: bool = True) -> list[Path]
     snapshots = sorted(path.name for folder in files_at for path in folder.rglob("snap_*.tar"))
     if not tars:
         raise LandingError(f"no ab_<arm>.tar in {', '.join(map(str, files_at))}")
+    if _git(repo, "diff", "--cached", "--name-only").strip():
+        raise LandingError("the index holds staged changes: commit or unstage them first (the branch-point commits "
+                           "must hold only the kept files); nothing was unpacked")
     folders = sorted({folder for path in tars for folder in ab_folders_of(path)})
     for path in tars:
         with tarfile.open(path) as tar:

@@ -99,3 +99,11 @@ def test_the_cli_names_a_missing_folder_and_an_empty_window(repo, tmp_path, caps
     (tmp_path / "empty").mkdir()
     assert main([str(tmp_path / "empty"), "--repo", str(repo)]) == 1
     assert "no ab_<arm>.tar" in capsys.readouterr().err
+
+
+def test_a_staged_index_stops_the_landing_before_anything_is_unpacked(repo, tmp_path):
+    (repo / "draft.md").write_text("draft")
+    _git(repo, "add", "draft.md")
+    with pytest.raises(LandingError, match="staged changes.*nothing was unpacked"):
+        land(_window_files(tmp_path), repo)
+    assert not (repo / "benchmarks").exists()
