@@ -99,11 +99,14 @@ run_arm() {
   local rc=$?
   local keep="$stamp_dir/$name"; mkdir -p "$keep"
   tail -n 80 "/tmp/ab_$name.log" > "$keep/train_tail.log"
+  # Warp's module lines (the log's head, which the tail drops): what the kernel cache saved, module by module
+  grep "load on device" "/tmp/ab_$name.log" > "$keep/module_loads.log"
   echo "$spec rc=$rc" > "$keep/arm.txt"
   for f in config.json iterations.jsonl relay_chunk.json; do [ -f "$rundir/$f" ] && cp "$rundir/$f" "$keep/"; done
   [ "$branch" != 0 ] && { rm -rf "$keep/relay"; cp -r "$relay_dir" "$keep/relay"; }
   tar -cf "$out/ab_$name.tar.tmp" "$keep" && mv "$out/ab_$name.tar.tmp" "$out/ab_$name.tar"
-  stamp "$name ($gait): rc $rc, $(wc -l < "$rundir/iterations.jsonl" 2>/dev/null || echo 0) iterations"
+  stamp "$name ($gait): rc $rc, $(wc -l < "$rundir/iterations.jsonl" 2>/dev/null || echo 0) iterations;" \
+    "Warp modules $(grep -c "(cached)" "$keep/module_loads.log") cached, $(grep -c "(compiled)" "$keep/module_loads.log") compiled"
 }
 stamp "arms: ${arms[*]} ($envs envs each, --max-minutes $minutes)"
 pids=()

@@ -5,13 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def install_python3_recorder(tmp_path: Path) -> tuple[Path, Path]:
-    """Write ``tmp_path/bin/python3`` (put the folder first on PATH); return (that folder, its calls file)."""
+def install_python3_recorder(tmp_path: Path, stdout: str = "") -> tuple[Path, Path]:
+    """Write ``tmp_path/bin/python3`` (put the folder first on PATH), which also prints ``stdout`` (e.g. the lines a
+    train.py log holds); return (that folder, its calls file)."""
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir(exist_ok=True)
     calls = tmp_path / "calls.txt"
+    printed = tmp_path / "recorder_stdout.txt"
+    printed.write_text(stdout)
     recorder = bin_dir / "python3"
-    recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\n')
+    recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\ncat "{printed}"\n')
     recorder.chmod(0o755)
     return bin_dir, calls
 

@@ -10,10 +10,10 @@ from .python3_recorder import install_python3_recorder, recorded_calls
 REPO = Path(__file__).resolve().parents[2]
 
 
-def run_ab(tmp_path: Path, *arms: str, options: tuple[str, ...] = ()) -> list[list[str]]:
-    """Run gpu_ab.sh (with ``options``) and a ``python3`` on PATH that records its arguments; return the train.py
-    calls. Branch relay folders (``handover=1``) go to ``tmp_path/relays``."""
-    bin_dir, calls = install_python3_recorder(tmp_path)
+def run_ab(tmp_path: Path, *arms: str, options: tuple[str, ...] = (), log: str = "") -> list[list[str]]:
+    """Run gpu_ab.sh (with ``options``) and a ``python3`` on PATH that records its arguments (and prints ``log``);
+    return the train.py calls. Branch relay folders (``handover=1``) go to ``tmp_path/relays``."""
+    bin_dir, calls = install_python3_recorder(tmp_path, stdout=log)
     env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "AB_RELAYS": str(tmp_path / "relays")}
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--minutes", "1", "--envs", "64",
                              "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"),
@@ -44,6 +44,16 @@ def test_arm_specs_become_train_arguments(tmp_path):
     for arm in ("plain", "branch"):  # each arm's keep folder comes back as one tar
         assert (tmp_path / "out" / f"ab_{arm}.tar").is_file()
         assert (tmp_path / "results" / arm / "arm.txt").read_text().startswith(arm)
+
+
+def test_each_arm_keeps_warps_module_lines_so_a_window_reads_what_the_cache_saved(tmp_path):
+    log = ("Module newton._src.geometry.bvh b8a138d load on device 'cuda:0' took 1.03 ms  (cached)\n"
+           + "iteration line\n" * 100
+           + "Module newton_skate.kernels.resets a5ae7a8 load on device 'cuda:0' took 2201.50 ms  (compiled)\n")
+    run_ab(tmp_path, "plain:pump", log=log)
+    kept = (tmp_path / "results" / "plain" / "module_loads.log").read_text().splitlines()
+    assert [line.split()[1] for line in kept] == ["newton._src.geometry.bvh", "newton_skate.kernels.resets"]
+    assert "bvh" not in (tmp_path / "results" / "plain" / "train_tail.log").read_text()  # the tail misses the head
 
 
 def test_a_handover_branch_trains_and_returns_a_copy_of_the_relay_folder(tmp_path):
