@@ -104,7 +104,7 @@ def keep(folders: list[Path], repo: Path | None = None) -> str:
         raise BranchPointError(f"already tracked in the tree, not kept: {', '.join(tracked)}")
     _git(repo, "add", "-f", "--", *names)
     labels = ", ".join(str(_relative(repo, folder)) for folder in folders)
-    _git(repo, "commit", "-q", "-m", f"Branch point kept in history: {labels} (state and ONNX, out of the tree "
+    _git(repo, "commit", "-q", "-m", f"Branch point kept in history: {labels} (git-ignored files, out of the tree "
                                      "in the next commit)")
     commit = str(_git(repo, "rev-parse", "HEAD")).strip()
     _git(repo, "rm", "-q", "--cached", "--", *names)
