@@ -13,24 +13,33 @@ Each ``FILES_AT`` is one call's ``files_at`` (the polls of one detached job come
 6. the A/B folders are committed (unless ``--no-commit``).
 
 A session can be cut off at any minute after a window; this is the order in which the least is lost, and the first
-commits come within seconds. ``snap_<run>.tar`` (a poll's snapshot of a run still training) is named, not unpacked:
-the arm's own tar supersedes it (``tar -xf`` it by hand when the arm's tar never came).
+commits come within seconds. A machine taken back before the job's end leaves only the polls' snapshots
+(``snap_<arm>.tar``: the run's newest checkpoint handed over without evaluation, with its iterations): an arm whose
+own tar did not come lands from its newest snapshot (give the ``files_at`` folders in the order they came) as
+``<stamp>_ab/<arm>/`` with ``relay/`` and an ``arm.txt`` that says so, into the A/B folder of the arms that did come
+(or a new ``<now>_ab`` when none did). An arm whose tar came ignores its snapshots.
 """
 
 from __future__ import annotations
 
 import argparse
 import gzip
+import json
 import re
+import shutil
 import subprocess
 import sys
 import tarfile
+import tempfile
+from datetime import UTC, datetime
 from pathlib import Path, PurePosixPath
 
 from benchmarks import ab_report
 from benchmarks.branch_points import BranchPointError, keep
 
 AB_FOLDER = re.compile(r"^benchmarks/results/[A-Za-z0-9_.-]+_ab$")
+RUN_FILES = ("iterations.jsonl", "config.json", "relay_chunk.json")
+"""A snapshot's files that an arm's folder holds (the rest is its relay folder)."""
 
 
 class LandingError(RuntimeError):
@@ -50,6 +59,34 @@ def ab_folders_of(tar_path: Path) -> set[str]:
     return folders
 
 
+def snapshot_root(tar_path: Path, arm: str) -> str:
+    """The folder a poll's snapshot tar holds (``snapshots/<arm>``); a ``LandingError`` names any other path."""
+    root = f"snapshots/{arm}"
+    with tarfile.open(tar_path) as tar:
+        for name in tar.getnames():
+            path = PurePosixPath(name)
+            if path.is_absolute() or ".." in path.parts or not (name == root or name.startswith(root + "/")):
+                raise LandingError(f"{tar_path.name}: {name!r} is not under {root}/")
+    return root
+
+
+def land_snapshot(tar_path: Path, root: str, arm_dir: Path) -> None:
+    """Unpack a snapshot as an arm's folder: its run files in ``arm_dir``, its relay folder in ``arm_dir/relay``."""
+    with tempfile.TemporaryDirectory() as scratch:
+        with tarfile.open(tar_path) as tar:
+            tar.extractall(scratch, filter="data")
+        source = Path(scratch) / root
+        if arm_dir.exists():
+            shutil.rmtree(arm_dir)
+        (arm_dir / "relay").mkdir(parents=True)
+        for path in sorted(source.iterdir()):
+            shutil.move(path, arm_dir / path.name if path.name in RUN_FILES else arm_dir / "relay" / path.name)
+    config = arm_dir / "config.json"
+    gait = json.loads(config.read_text())["args"]["gait"] if config.is_file() else "?"
+    (arm_dir / "arm.txt").write_text(f"{arm_dir.name}:{gait} snapshot: {tar_path.name}, the newest a poll brought; "
+                                     "the arm's own tar did not come back\n")
+
+
 def _git(repo: Path, *args: str) -> str:
     done = subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True)
     if done.returncode != 0:
@@ -66,19 +103,27 @@ def land(files_at: list[Path], repo: Path, *, commit: bool = True) -> list[Path]
         raise LandingError(f"no such folder: {', '.join(missing)}")
     tars = sorted({path.name: path for folder in files_at for path in folder.rglob("ab_*.tar")}.values())
     parts = sorted({path.name: path for folder in files_at for path in folder.rglob(f"{PART_PREFIX}*")}.values())
-    snapshots = sorted(path.name for folder in files_at for path in folder.rglob("snap_*.tar"))
-    if not tars:
-        raise LandingError(f"no ab_<arm>.tar in {', '.join(map(str, files_at))}")
+    # the last files_at given holds the newest snapshot of a run
+    snapshots = {path.name.removeprefix("snap_").removesuffix(".tar"): path
+                 for folder in files_at for path in sorted(folder.rglob("snap_*.tar"))}
+    arms_with_tars = {path.stem.removeprefix("ab_") for path in tars}
+    snapshots = {arm: path for arm, path in snapshots.items() if arm not in arms_with_tars}
+    if not tars and not snapshots:
+        raise LandingError(f"no ab_<arm>.tar and no snap_<arm>.tar in {', '.join(map(str, files_at))}")
     if _git(repo, "diff", "--cached", "--name-only").strip():
         raise LandingError("the index holds staged changes: commit or unstage them first (the branch-point commits "
                            "must hold only the kept files); nothing was unpacked")
     folders = sorted({folder for path in tars for folder in ab_folders_of(path)})
+    snapshot_members = {arm: snapshot_root(path, arm) for arm, path in snapshots.items()}  # checked before unpacking
     for path in tars:
         with tarfile.open(path) as tar:
             tar.extractall(repo, filter="data")
-    print(f"unpacked {len(tars)} arm(s) into {', '.join(folders)}")
     if snapshots:
-        print(f"left packed (the arms' own tars supersede them): {', '.join(snapshots)}")
+        if not folders:
+            folders = [f"benchmarks/results/{datetime.now(UTC).strftime('%Y%m%d_%H%M')}_ab"]
+        for arm, path in snapshots.items():
+            land_snapshot(path, snapshot_members[arm], repo / folders[0] / arm)
+    print(f"unpacked {len(tars)} arm(s) and {len(snapshots)} snapshot(s) into {', '.join(folders)}")
 
     kept = [relay for folder in folders for relay in sorted((repo / folder).glob("*/relay"))
             if (relay / "state.pt").is_file()]
@@ -97,7 +142,7 @@ def land(files_at: list[Path], repo: Path, *, commit: bool = True) -> list[Path]
         ab_report.main([str(repo / folder)])
     if commit:
         _git(repo, "add", "--", *folders)
-        arms = sorted({path.stem.removeprefix("ab_") for path in tars})
+        arms = sorted(arms_with_tars | {f"{arm} (snapshot)" for arm in snapshots})
         _git(repo, "commit", "-q", "-m", f"A/B landed: {', '.join(folders)} ({len(arms)} arms: {', '.join(arms)})")
         print(f"committed {_git(repo, 'rev-parse', '--short', 'HEAD').strip()}")
     return [repo / folder for folder in folders]

@@ -21,8 +21,8 @@ def _git(repo, *args):
     return subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True, text=True).stdout
 
 
-def _arm_tar(files_at: Path, arm: str, members: dict[str, bytes]) -> Path:
-    path = files_at / f"ab_{arm}.tar"
+def _arm_tar(files_at: Path, arm: str, members: dict[str, bytes], prefix: str = "ab_") -> Path:
+    path = files_at / f"{prefix}{arm}.tar"
     with tarfile.open(path, "w") as tar:
         for name, data in members.items():
             info = tarfile.TarInfo(name)
@@ -59,7 +59,7 @@ def _window_files(tmp_path: Path) -> list[Path]:
             f"{STAMP}/{arm}/relay/state.pt": f"state of {arm}".encode() * 100,
             f"{STAMP}/{arm}/relay/policy.onnx": f"onnx of {arm}".encode(),
         })
-    (first / "snap_push_a.tar").write_bytes(b"")
+    _arm_tar(first, "snap_push_a", {"snapshots/push_a/relay_state_of_an_older_poll": b"superseded"}, prefix="")
     (second / "warp_cache.tgz.part00").write_bytes(b"cache bytes")
     return [first, second]
 
@@ -82,7 +82,39 @@ def test_a_window_lands_committed_with_its_state_and_cache_in_history(repo, tmp_
                            for name in ("state.pt", "policy.onnx")} | {".warp_cache_parts/warp_cache.tgz.part00"}
     kept = ledger[f"{STAMP}/push_b/relay/state.pt"]["commit"]
     assert _git(repo, "show", f"{kept}:{STAMP}/push_b/relay/state.pt") == "state of push_b" * 100
-    assert "snap_push_a.tar" in capsys.readouterr().out  # named, left packed
+    assert not (repo / STAMP / "push_a" / "relay" / "relay_state_of_an_older_poll").exists()  # its tar came
+
+
+def test_an_arm_whose_tar_never_came_lands_from_its_newest_snapshot(repo, tmp_path):
+    files_at = _window_files(tmp_path)
+    iterations = (tmp_path / "iterations.jsonl")
+    iterations.write_bytes(gzip.decompress((COMMITTED_ARM / "iterations.jsonl.gz").read_bytes()))
+    for poll, state in ((files_at[0], b"older"), (files_at[1], b"newest")):  # each poll replaces the snapshot
+        _arm_tar(poll, "snap_push_cut", {
+            "snapshots/push_cut/state.pt": state, "snapshots/push_cut/progress.csv": b"handover\n1\n",
+            "snapshots/push_cut/iterations.jsonl": iterations.read_bytes(),
+            "snapshots/push_cut/config.json": b'{"args": {"gait": "push"}}'}, prefix="")
+    land(files_at, repo)
+
+    arm = repo / STAMP / "push_cut"
+    assert (arm / "relay" / "state.pt").read_bytes() == b"newest"
+    assert (arm / "iterations.jsonl.gz").is_file() and (arm / "relay" / "progress.csv").is_file()
+    assert (arm / "arm.txt").read_text().startswith("push_cut:push snapshot")
+    head = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()
+    assert f"{STAMP}/push_cut/relay/progress.csv" in head and f"{STAMP}/push_cut/relay/state.pt" not in head
+    assert f"{STAMP}/push_cut/relay/state.pt" in {row["path"] for row in read_ledger(repo)}
+    assert "push_cut" in (repo / STAMP / "ab_summary.csv").read_text()
+
+
+def test_a_window_cut_before_any_arm_ended_lands_its_snapshots_in_a_new_ab_folder(repo, tmp_path):
+    poll = tmp_path / "poll"
+    poll.mkdir()
+    iterations = gzip.decompress((COMMITTED_ARM / "iterations.jsonl.gz").read_bytes())
+    members = {"snapshots/pump_cut/state.pt": b"s", "snapshots/pump_cut/iterations.jsonl": iterations,
+               "snapshots/pump_cut/config.json": b'{"args": {"gait": "pump"}}'}
+    _arm_tar(poll, "snap_pump_cut", members, prefix="")
+    (folder,) = land([poll], repo)
+    assert folder.name.endswith("_ab") and (folder / "pump_cut" / "relay" / "state.pt").read_bytes() == b"s"
 
 
 def test_a_tar_with_a_path_outside_the_ab_folder_lands_nothing(repo, tmp_path):
@@ -91,6 +123,12 @@ def test_a_tar_with_a_path_outside_the_ab_folder_lands_nothing(repo, tmp_path):
     with pytest.raises(LandingError, match="ab_push_c.tar: 'policies/push/state.pt' is not under"):
         land(files_at, repo)
     assert not (repo / "benchmarks").exists() and len(_git(repo, "log", "--oneline").splitlines()) == 1
+    (files_at[0] / "ab_push_c.tar").unlink()
+    _arm_tar(files_at[1], "snap_push_d", {"snapshots/push_d/state.pt": b"s", "snapshots/other/state.pt": b"s"},
+             prefix="")
+    with pytest.raises(LandingError, match="snap_push_d.tar: 'snapshots/other/state.pt' is not under"):
+        land(files_at, repo)
+    assert not (repo / "benchmarks").exists()
 
 
 def test_the_cli_names_a_missing_folder_and_an_empty_window(repo, tmp_path, capsys):
@@ -98,7 +136,7 @@ def test_the_cli_names_a_missing_folder_and_an_empty_window(repo, tmp_path, caps
     assert "no such folder" in capsys.readouterr().err
     (tmp_path / "empty").mkdir()
     assert main([str(tmp_path / "empty"), "--repo", str(repo)]) == 1
-    assert "no ab_<arm>.tar" in capsys.readouterr().err
+    assert "no ab_<arm>.tar and no snap_<arm>.tar" in capsys.readouterr().err
 
 
 def test_a_staged_index_stops_the_landing_before_anything_is_unpacked(repo, tmp_path):
