@@ -4,7 +4,8 @@
   20 s horizon (the paper's sweep protocol, ``eval/protocols.py: pump-sweep``); per command the completion rate
   (trials that reach 20 s), tilt RMS [rad] and e_v = mean |v - v_cmd| of the filtered forward speed over the
   moving part (after the 3 s hold), beside the mean forward speed reached and the distance travelled.
-- Push Glide (``push``): v_cmd = 0.1, 0.3, 0.5 m/s, same trials and horizon; survival (trials that reach 20 s) and
+- Push Glide (``push``): v_cmd = 0.1, 0.2, 0.3, 0.4, 0.5 m/s (the paper's Push table), same trials and horizon (each
+  gait's ``GaitEntry.handover_commands``); survival (trials that reach 20 s) and
   e_v over the paper's stable window (8 s after the command onset, 11-20 s), tilt RMS as well. The paper's Push
   table is a MuJoCo test; the hand-over runs Newton only (fast); ``evaluate.py --gait push`` is the full one.
 
@@ -15,8 +16,8 @@ the paper's, so a hand-over row is never read by completion and e_v alone. A mov
 and a glide, as the Push policy of 2026-12-24 did), with the window's speed trend beside it; and the row says
 whether the mean speed rises from each command to the next (``eval_speed_rises``, ``speed_order_breaks``).
 
-48 worlds x 1000 control steps; ``time_scale`` < 1 shortens every duration (CPU tests). The reductions are
-``eval/protocols.py``'s, so the numbers equal those of the full evaluation's rows for the same commands.
+48 (Pump) or 80 (Push) worlds x 1000 control steps; ``time_scale`` < 1 shortens every duration (CPU tests). The
+reductions are ``eval/protocols.py``'s, so the numbers equal those of the full evaluation's rows for the same commands.
 """
 
 from __future__ import annotations
@@ -33,8 +34,6 @@ from newton_skate.eval.protocols import (
     speed_step_plan,
 )
 
-HANDOVER_COMMANDS = (0.10, 0.30, 0.50)
-"""Commanded forward speeds [m/s] of the hand-over evaluation, both gaits."""
 HANDOVER_TRIALS = 16
 
 
@@ -63,9 +62,10 @@ def handover_evaluation(gait: str, policy: str | Path | None, *, device: str = "
                               device=device, seed=seed, record_dir=None, progress=False, stochastic=stochastic,
                               sim_options=sim_options)
     options = ProtocolOptions(trials=trials, time_scale=time_scale, seed=seed, record_worlds=0)
-    plan = speed_step_plan(f"{gait}-handover", HANDOVER_COMMANDS, trials, options)
+    commands = GAITS[gait].handover_commands
+    plan = speed_step_plan(f"{gait}-handover", commands, trials, options)
     delay = STABILISE_TIME + (PUSH_STABLE_DELAY if GAITS[gait].handover_steady_delay else 0.0)
-    result = _velocity_protocol(engine, plan, HANDOVER_COMMANDS, trials, delay * time_scale, options)
+    result = _velocity_protocol(engine, plan, commands, trials, delay * time_scale, options)
     per_command = {}
     for key, stats in result["per_command"].items():
         per_command[key] = {

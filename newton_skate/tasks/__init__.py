@@ -49,6 +49,9 @@ class GaitEntry:
     """What the hand-over's ``completion_rate`` is called in progress.csv (``eval_<headline>_<command>``)."""
     speed_bin_width: float
     """[m/s] Forward-speed histogram bin of the dataset's stats report (``python -m newton_skate.motion stats``)."""
+    handover_commands: tuple[float, ...] = (0.10, 0.30, 0.50)
+    """[m/s] The hand-over evaluation's commanded forward speeds (``relay/evaluation.py``); all in one batched env, so
+    more commands cost worlds, not steps."""
 
     def __call__(self, *, evaluation: bool = False) -> SkateTaskCfg:
         """Build a fresh config of this gait (the evaluation variant with ``evaluation``)."""
@@ -84,6 +87,8 @@ register_gait(GaitEntry(
     name=push_glide.NAME, make_cfg=push_glide_cfg, experiment_name="t1_push_glide", init_noise_std=0.1,
     eval_engine="mujoco", protocols=("push-velocity", "push-support", "robustness"), handover_steady_delay=True,
     handover_headline="survival", speed_bin_width=0.1,
+    # the paper's five Push commands: milestone 2 reads whether the speed rises through all of them
+    handover_commands=(0.1, 0.2, 0.3, 0.4, 0.5),
 ))
 
 GAIT_NAMES: tuple[str, ...] = tuple(GAITS)

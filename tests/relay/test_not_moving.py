@@ -45,4 +45,5 @@ def test_the_progress_row_says_whether_the_speed_rises_with_the_command(engine_n
     evaluation = handover_evaluation("push", None, trials=1, time_scale=0.5, engine=engine)
     row = evaluation_columns("push", evaluation)
     assert row["eval_speed_rises"] == rises
-    assert len(evaluation["speed_order_breaks"]) == (0 if rises else 2)  # 0.3 below 0.1, 0.5 below 0.3
+    assert list(evaluation["per_command"]) == ["0.10", "0.20", "0.30", "0.40", "0.50"]  # the paper's five
+    assert len(evaluation["speed_order_breaks"]) == (0 if rises else 4)  # each command below the one before
