@@ -3,10 +3,12 @@
     python -m benchmarks.ab_report benchmarks/results/<stamp>_ab
 
 Reads ``<dir>/<arm>/iterations.jsonl`` (+ ``arm.txt``: the spec) and writes ``<dir>/ab_summary.csv`` and
-``<dir>/ab_curves.png``; prints a Markdown table. Per arm: iterations, env steps, the settled window (iterations
-15-24, past the episode-length fill) and the last 10 iterations of episode length, move-phase forward speed, speed
-ratio and tracking, forward distance per episode, value loss, KL and the style reward: a standing robot lives long
-but reads ~0 in the motion columns, so episode length is never read alone.
+``<dir>/ab_curves.png``; prints a Markdown table. Arms that handed over (``<arm>/relay/progress.csv``) get a second
+table and ``<dir>/ab_handover.csv``: the last hand-over's speed, e_v and completion or survival per command, and
+whether the speed rises with the command (the paper's Push claim). Per arm: iterations, env steps, the settled
+window (iterations 15-24, past the episode-length fill) and the last 10 iterations of episode length, move-phase
+forward speed, speed ratio and tracking, forward distance per episode, value loss, KL and the style reward: a
+standing robot lives long but reads ~0 in the motion columns, so episode length is never read alone.
 """
 
 from __future__ import annotations
@@ -65,6 +67,48 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def handover_rows(folder: Path) -> list[dict]:
+    """Per arm with a relay folder: its last hand-over row's per-command speed, e_v and headline (completion or
+    survival), plus ``speed_rises`` and ``single_support`` (mean over the commands)."""
+    out = []
+    for progress in sorted(folder.glob("*/relay/progress.csv")):
+        with progress.open(newline="") as file:
+            rows = list(csv.DictReader(file))
+        if not rows:
+            continue
+        last = rows[-1]
+        headline = "completion" if any(k.startswith("eval_completion_") for k in last) else "survival"
+        commands = [k.removeprefix(f"eval_{headline}_") for k in last if k.startswith(f"eval_{headline}_")
+                    and last[k] != ""]
+        supports = [float(last[f"eval_single_support_{c}"]) for c in commands if last.get(f"eval_single_support_{c}")]
+        out.append({"arm": progress.parent.parent.name, "hand_over": last.get("hand_over", ""), "headline": headline,
+                    "commands": commands, "speed_rises": last.get("eval_speed_rises", ""),
+                    "single_support": sum(supports) / len(supports) if supports else float("nan"),
+                    **{f"{field}_{c}": last.get(f"eval_{column}_{c}", "") for c in commands
+                       for field, column in (("speed", "speed"), ("e_v", "e_v"), (headline, headline))}})
+    return out
+
+
+def handover_markdown(rows: list[dict]) -> str:
+    """The hand-over table: one line per arm, each cell speed / e_v / headline at one command."""
+    lines = ["| arm | hand-over | per command: speed m/s / e_v m/s / completion or survival | speed rises | "
+             "single support |", "|---|---|---|---|---|"]
+    for row in rows:
+        headline = row["headline"]
+        cells = ", ".join(f"{c}: {_short(row[f'speed_{c}'])} / {_short(row[f'e_v_{c}'])} / "
+                          f"{_short(row[f'{headline}_{c}'])}" for c in row["commands"])
+        lines.append(f"| {row['arm']} | {row['hand_over']} | {cells} | {row['speed_rises'] or '?'} | "
+                     f"{row['single_support']:.2f} |")
+    return "\n".join(lines)
+
+
+def _short(value) -> str:
+    try:
+        return f"{float(value):.2f}"
+    except (TypeError, ValueError):
+        return "?"
+
+
 def write_figure(arms: dict[str, dict], path: Path) -> None:
     """The learning gate's figure (``learning_smoke.write_figure``) with one line per arm and the value loss."""
     results: dict[str, dict[str, list[dict]]] = {}
@@ -92,6 +136,15 @@ def main(argv: list[str] | None = None) -> None:
         writer.writerows(rows)
     write_figure(arms, folder / "ab_curves.png")
     print(markdown(rows))
+    handovers = handover_rows(folder)
+    if handovers:
+        fields = list(dict.fromkeys(k for row in handovers for k in row if k != "commands"))
+        with open(folder / "ab_handover.csv", "w", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=fields, extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(handovers)
+        print()
+        print(handover_markdown(handovers))
 
 
 if __name__ == "__main__":

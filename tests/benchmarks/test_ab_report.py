@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from benchmarks.ab_report import load_arms, main, summary_rows
+from benchmarks.ab_report import handover_rows, load_arms, main, summary_rows
 
 
 def _arm(folder, name, spec, lengths, speed):
@@ -44,3 +44,25 @@ def test_main_writes_the_table_csv_and_figure(tmp_path, capsys):
     assert "| push_new | push | 30 |" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         main([str(tmp_path / "push_new")])  # a folder without arm folders
+
+
+def test_arms_that_handed_over_get_their_per_command_reading(tmp_path, capsys):
+    _arm(tmp_path, "push_a", "push_a:push", [50] * 30, 0.5)
+    _arm(tmp_path, "push_plain", "push_plain:push", [50] * 30, 0.5)  # no relay folder: no hand-over line
+    relay = tmp_path / "push_a" / "relay"
+    relay.mkdir()
+    columns = {"hand_over": ["1", "2"], "eval_speed_rises": ["1", "0"]}
+    for command, speed in (("0.10", 0.12), ("0.20", 0.09), ("0.30", 0.47)):
+        columns |= {f"eval_survival_{command}": ["1.0", "1.0"], f"eval_speed_{command}": ["0.0", str(speed)],
+                    f"eval_e_v_{command}": ["0.1", "0.05"], f"eval_single_support_{command}": ["0", "0.3"]}
+    header = list(columns)
+    lines = [",".join(header)] + [",".join(columns[k][i] for k in header) for i in range(2)]
+    (relay / "progress.csv").write_text("\n".join(lines) + "\n")
+
+    (row,) = handover_rows(tmp_path)
+    assert row["arm"] == "push_a" and row["hand_over"] == "2" and row["headline"] == "survival"  # the last row
+    assert row["commands"] == ["0.10", "0.20", "0.30"] and row["speed_0.20"] == "0.09"
+    assert row["speed_rises"] == "0" and row["single_support"] == pytest.approx(0.3)
+    main([str(tmp_path)])
+    assert "| push_a | 2 | 0.10: 0.12 / 0.05 / 1.00, 0.20: 0.09 / 0.05 / 1.00" in capsys.readouterr().out
+    assert (tmp_path / "ab_handover.csv").read_text().splitlines()[1].startswith("push_a,2,survival")
