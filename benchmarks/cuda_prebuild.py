@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -119,19 +118,18 @@ def prebuild(out: Path, gaits: list[str], arch: int = GPU_ARCH) -> dict:
             "seconds": round(time.perf_counter() - start, 1)}
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str]) -> None:
+    from newton_skate.tasks import GAIT_NAMES
+
     parser = argparse.ArgumentParser(prog="python -m benchmarks.cuda_prebuild", description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, default=Path(".warp_cache_parts"), help="where the parts go (replaced)")
     parser.add_argument("--arch", type=int, default=GPU_ARCH, help="CUDA compute capability, e.g. 90 (sm_90)")
-    parser.add_argument("--gaits", nargs="+", default=["pump", "push"], choices=["pump", "push"])
+    parser.add_argument("--gaits", nargs="+", default=list(GAIT_NAMES), choices=GAIT_NAMES)
     args = parser.parse_args(argv)
-    try:
-        print(json.dumps(prebuild(args.out, args.gaits, args.arch)))
-    except RuntimeError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 1
-    return 0
+    print(json.dumps(prebuild(args.out, args.gaits, args.arch)))
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from newton_skate.cli import run_main
+
+    run_main(main)  # quiet library output (the training iterations), one-line errors
