@@ -86,21 +86,20 @@ def exercise(gaits: list[str], scratch: Path) -> None:
 
 
 def prebuild(out: Path, gaits: list[str], arch: int = GPU_ARCH) -> dict:
-    """Steps 1-3 of the module docstring into ``out``; returns a summary. Warp must not be initialized yet (its
-    kernel cache folder is chosen at initialization)."""
+    """Steps 1-3 of the module docstring into ``out``; returns a summary. Every module is loaded and built afresh in
+    a scratch kernel cache, so that ``out`` holds this code's binaries only."""
     import warp as wp
+    import warp._src.build as build
     import warp._src.context as context
 
     from newton_skate.relay.warp_cache import pack
 
-    if context.runtime is not None:
-        raise RuntimeError("Warp is already initialized: run the prebuild in a fresh process")
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="cuda_prebuild_") as scratch_name:
         scratch = Path(scratch_name)
         base = scratch / "cache"
-        wp.config.kernel_cache_dir = str(base)  # Warp appends its version folder, as for WARP_CACHE_PATH
         wp.init()
+        build.init_kernel_cache(str(base))  # Warp appends its version folder, as for WARP_CACHE_PATH
         if arch not in context.runtime.nvrtc_supported_archs:
             supported = context.runtime.nvrtc_supported_archs
             raise RuntimeError(f"this Warp's NVRTC cannot build sm_{arch} (it builds {sorted(supported)})")
