@@ -5,6 +5,8 @@
 #   bash benchmarks/gpu_ab.sh [--minutes M] [--envs N] [--seed S] [--out DIR] [--cache DIR] [--pack-cache] \
 #        [--results DIR] [--save-interval K] [--trials N] ARM_SPEC [ARM_SPEC ...]
 #   --save-interval K: a checkpoint every K iterations (default: only the last; gpu_detach.sh snapshots them)
+#   --pack-cache: the Warp kernel cache into the $OUT slots the tars leave (8 files come back), or up to 4 parts
+#              under gpu_detach.sh (GPU_DETACHED=1), whose polls bring them home one call after another
 #   --trials N: hand-over evaluation trials per command of the arms that hand over (16; 1 for a CPU dry run, where 16
 #              do not finish inside an arm's time cap)
 #   --results DIR: where the arms' logs are kept and tarred from (default benchmarks/results/<UTC stamp>_ab)
@@ -114,6 +116,8 @@ for spec in "${arms[@]}"; do run_arm "$spec" & pids+=($!); sleep 2; done
 for pid in "${pids[@]}"; do wait "$pid"; done
 if [ "$pack_cache" = 1 ]; then
   used=$(find "$out" -type f | wc -l); free=$(( 8 - used ))
+  # under gpu_detach.sh the polls bring the job's files home over several calls: the cache may take 4 parts
+  [ "${GPU_DETACHED:-0}" = 1 ] && free=4
   [ $free -gt 0 ] && { python3 -m newton_skate.relay pack-cache "$cache" "$out" --max-parts "$free" || stamp "cache not packed"; }
 fi
 python3 -m benchmarks.ab_report "$stamp_dir" || true

@@ -38,7 +38,8 @@ case "$action" in
     rm -rf "$job"; mkdir -p "$job/out"
     date +%s > "$job/started"
     # setsid: its own session, so the end of this call does not take it down; rc is written when it ends
-    OUT="$job/out" setsid nohup bash -c 'bash -c "$1"; echo $? > "$2"' detached "$*" "$job/rc" \
+    # GPU_DETACHED: the job's files come home over several polls, not bounded by one call's eight
+    GPU_DETACHED=1 OUT="$job/out" setsid nohup bash -c 'bash -c "$1"; echo $? > "$2"' detached "$*" "$job/rc" \
       > "$job/log" 2>&1 < /dev/null &
     echo $! > "$job/pid"
     echo "[gpu_detach] started '$name' (pid $!): $*"

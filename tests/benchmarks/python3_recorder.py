@@ -14,7 +14,10 @@ def install_python3_recorder(tmp_path: Path, stdout: str = "") -> tuple[Path, Pa
     printed = tmp_path / "recorder_stdout.txt"
     printed.write_text(stdout)
     recorder = bin_dir / "python3"
-    recorder.write_text(f'#!/bin/sh\nprintf "%s\\037" "$@" >> "{calls}"\necho >> "{calls}"\ncat "{printed}"\n')
+    # one append per call (the arguments and the newline in one write): calls of processes run side by side, such as
+    # gpu_warm.sh's two gaits, must not interleave
+    recorder.write_text(f'#!/bin/sh\nline=$(printf "%s\\037" "$@")\nprintf "%s\\n" "$line" >> "{calls}"\n'
+                        f'cat "{printed}"\n')
     recorder.chmod(0o755)
     return bin_dir, calls
 

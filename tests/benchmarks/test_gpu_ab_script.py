@@ -5,16 +5,20 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from .python3_recorder import install_python3_recorder, recorded_calls
 
 REPO = Path(__file__).resolve().parents[2]
 
 
-def run_ab(tmp_path: Path, *arms: str, options: tuple[str, ...] = (), log: str = "") -> list[list[str]]:
+def run_ab(tmp_path: Path, *arms: str, options: tuple[str, ...] = (), log: str = "",
+           env_extra: dict | None = None) -> list[list[str]]:
     """Run gpu_ab.sh (with ``options``) and a ``python3`` on PATH that records its arguments (and prints ``log``);
     return the train.py calls. Branch relay folders (``handover=1``) go to ``tmp_path/relays``."""
     bin_dir, calls = install_python3_recorder(tmp_path, stdout=log)
-    env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "AB_RELAYS": str(tmp_path / "relays")}
+    env = {"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path), "AB_RELAYS": str(tmp_path / "relays"),
+           **(env_extra or {})}
     result = subprocess.run(["bash", str(REPO / "benchmarks" / "gpu_ab.sh"), "--minutes", "1", "--envs", "64",
                              "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"),
                              "--results", str(tmp_path / "results"), *options, *arms],
@@ -54,6 +58,16 @@ def test_each_arm_keeps_warps_module_lines_so_a_window_reads_what_the_cache_save
     kept = (tmp_path / "results" / "plain" / "module_loads.log").read_text().splitlines()
     assert [line.split()[1] for line in kept] == ["newton._src.geometry.bvh", "newton_skate.kernels.resets"]
     assert "bvh" not in (tmp_path / "results" / "plain" / "train_tail.log").read_text()  # the tail misses the head
+
+
+@pytest.mark.parametrize("detached, parts", [(False, "1"), (True, "4")])
+def test_the_cache_takes_the_slots_the_tars_leave_unless_polls_bring_it(tmp_path, detached, parts):
+    (tmp_path / "out").mkdir()
+    for index in range(6):  # six arms' tars already there: with this arm's, 7 of the 8 files that come back
+        (tmp_path / "out" / f"ab_earlier{index}.tar").write_bytes(b"")
+    run_ab(tmp_path, "arm:pump", options=("--pack-cache",), env_extra={"GPU_DETACHED": "1"} if detached else {})
+    (pack,) = [call for call in recorded_calls(tmp_path / "calls.txt") if "pack-cache" in call]
+    assert pack[pack.index("--max-parts") + 1] == parts  # a detached job's polls bring more than one call's 8
 
 
 def test_a_handover_branch_trains_and_returns_a_copy_of_the_relay_folder(tmp_path):
