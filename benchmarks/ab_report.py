@@ -70,6 +70,8 @@ def markdown(rows: list[dict]) -> str:
 def handover_rows(folder: Path) -> list[dict]:
     """Per arm with a relay folder: its last hand-over row's per-command speed, e_v and headline (completion or
     survival), plus ``speed_rises`` and ``single_support`` (mean over the commands)."""
+    from newton_skate.relay.show import row_commands
+
     out = []
     for progress in sorted(folder.glob("*/relay/progress.csv")):
         with progress.open(newline="") as file:
@@ -77,9 +79,8 @@ def handover_rows(folder: Path) -> list[dict]:
         if not rows:
             continue
         last = rows[-1]
-        headline = "completion" if any(k.startswith("eval_completion_") for k in last) else "survival"
-        commands = [k.removeprefix(f"eval_{headline}_") for k in last if k.startswith(f"eval_{headline}_")
-                    and last[k] != ""]
+        headline, commands = row_commands(last)
+        commands = [c for c in commands if last[f"eval_{headline}_{c}"] != ""]  # a union header's empty cells
         supports = [float(last[f"eval_single_support_{c}"]) for c in commands if last.get(f"eval_single_support_{c}")]
         out.append({"arm": progress.parent.parent.name, "hand_over": last.get("hand_over", ""), "headline": headline,
                     "commands": commands, "speed_rises": last.get("eval_speed_rises", ""),

@@ -41,7 +41,8 @@ class BranchPointError(RuntimeError):
     """A keep or restore that cannot be done as asked (named file, folder or commit)."""
 
 
-def _git(repo: Path, *args: str, binary: bool = False) -> str | bytes:
+def git(repo: Path, *args: str, binary: bool = False) -> str | bytes:
+    """Run ``git -C repo args``; its stdout, or a ``BranchPointError`` with git's message."""
     done = subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=not binary)
     if done.returncode != 0:
         error = done.stderr if not binary else done.stderr.decode(errors="replace")
@@ -54,7 +55,7 @@ def _sha256(data: bytes) -> str:
 
 
 def _repo_root(start: Path) -> Path:
-    return Path(str(_git(start, "rev-parse", "--show-toplevel")).strip())
+    return Path(str(git(start, "rev-parse", "--show-toplevel")).strip())
 
 
 def _relative(repo: Path, folder: Path) -> Path:
@@ -94,20 +95,20 @@ def keep(folders: list[Path], repo: Path | None = None) -> str:
     """Commit the folders' ignored files (``kept_files``) into history, then take them out of the tree; returns the
     commit."""
     repo = _repo_root(repo or Path.cwd())
-    if str(_git(repo, "diff", "--cached", "--name-only")).strip():
+    if str(git(repo, "diff", "--cached", "--name-only")).strip():
         raise BranchPointError("the index holds staged changes: commit or unstage them first, so that the "
                                "branch-point commits hold only the kept files")
     files = [path for folder in folders for path in kept_files(repo, folder)]
     names = [str(path) for path in files]
-    tracked = str(_git(repo, "ls-files", "--", *names)).split()
+    tracked = str(git(repo, "ls-files", "--", *names)).split()
     if tracked:
         raise BranchPointError(f"already tracked in the tree, not kept: {', '.join(tracked)}")
-    _git(repo, "add", "-f", "--", *names)
+    git(repo, "add", "-f", "--", *names)
     labels = ", ".join(str(_relative(repo, folder)) for folder in folders)
-    _git(repo, "commit", "-q", "-m", f"Branch point kept in history: {labels} (git-ignored files, out of the tree "
+    git(repo, "commit", "-q", "-m", f"Branch point kept in history: {labels} (git-ignored files, out of the tree "
                                      "in the next commit)")
-    commit = str(_git(repo, "rev-parse", "HEAD")).strip()
-    _git(repo, "rm", "-q", "--cached", "--", *names)
+    commit = str(git(repo, "rev-parse", "HEAD")).strip()
+    git(repo, "rm", "-q", "--cached", "--", *names)
     rows = read_ledger(repo)
     stamp = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     for path in files:
@@ -119,8 +120,8 @@ def keep(folders: list[Path], repo: Path | None = None) -> str:
         writer = csv.DictWriter(handle, fieldnames=LEDGER_FIELDS, lineterminator="\n")
         writer.writeheader()
         writer.writerows(rows)
-    _git(repo, "add", "--", str(LEDGER))
-    _git(repo, "commit", "-q", "-m", f"Branch point out of the tree again: {labels} ({LEDGER} names {commit[:12]})")
+    git(repo, "add", "--", str(LEDGER))
+    git(repo, "commit", "-q", "-m", f"Branch point out of the tree again: {labels} ({LEDGER} names {commit[:12]})")
     return commit
 
 
@@ -139,7 +140,7 @@ def restore(folders: list[Path], repo: Path | None = None) -> list[Path]:
             target = repo / row["path"]
             if target.is_file() and _sha256(target.read_bytes()) == row["sha256"]:
                 continue
-            data = _git(repo, "show", f"{row['commit']}:{row['path']}", binary=True)
+            data = git(repo, "show", f"{row['commit']}:{row['path']}", binary=True)
             if _sha256(data) != row["sha256"]:
                 raise BranchPointError(f"{row['path']} at {row['commit'][:12]}: sha256 differs from the ledger's")
             target.parent.mkdir(parents=True, exist_ok=True)

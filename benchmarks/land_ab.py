@@ -27,7 +27,6 @@ import gzip
 import json
 import re
 import shutil
-import subprocess
 import sys
 import tarfile
 import tempfile
@@ -35,7 +34,7 @@ from datetime import UTC, datetime
 from pathlib import Path, PurePosixPath
 
 from benchmarks import ab_report
-from benchmarks.branch_points import BranchPointError, keep
+from benchmarks.branch_points import BranchPointError, git, keep
 
 AB_FOLDER = re.compile(r"^benchmarks/results/[A-Za-z0-9_.-]+_ab$")
 RUN_FILES = ("iterations.jsonl", "config.json", "relay_chunk.json")
@@ -87,13 +86,6 @@ def land_snapshot(tar_path: Path, root: str, arm_dir: Path) -> None:
                                      "the arm's own tar did not come back\n")
 
 
-def _git(repo: Path, *args: str) -> str:
-    done = subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise LandingError(f"git {' '.join(args)} failed: {done.stderr.strip()}")
-    return done.stdout
-
-
 def land(files_at: list[Path], repo: Path, *, commit: bool = True) -> list[Path]:
     """Land the A/B tars and cache parts of ``files_at`` into ``repo``; returns the A/B folders landed."""
     from newton_skate.relay.warp_cache import PART_PREFIX, install_parts
@@ -110,7 +102,7 @@ def land(files_at: list[Path], repo: Path, *, commit: bool = True) -> list[Path]
     snapshots = {arm: path for arm, path in snapshots.items() if arm not in arms_with_tars}
     if not tars and not snapshots:
         raise LandingError(f"no ab_<arm>.tar and no snap_<arm>.tar in {', '.join(map(str, files_at))}")
-    if _git(repo, "diff", "--cached", "--name-only").strip():
+    if git(repo, "diff", "--cached", "--name-only").strip():
         raise LandingError("the index holds staged changes: commit or unstage them first (the branch-point commits "
                            "must hold only the kept files); nothing was unpacked")
     folders = sorted({folder for path in tars for folder in ab_folders_of(path)})
@@ -141,10 +133,10 @@ def land(files_at: list[Path], repo: Path, *, commit: bool = True) -> list[Path]
             raw.unlink()
         ab_report.main([str(repo / folder)])
     if commit:
-        _git(repo, "add", "--", *folders)
+        git(repo, "add", "--", *folders)
         arms = sorted(arms_with_tars | {f"{arm} (snapshot)" for arm in snapshots})
-        _git(repo, "commit", "-q", "-m", f"A/B landed: {', '.join(folders)} ({len(arms)} arms: {', '.join(arms)})")
-        print(f"committed {_git(repo, 'rev-parse', '--short', 'HEAD').strip()}")
+        git(repo, "commit", "-q", "-m", f"A/B landed: {', '.join(folders)} ({len(arms)} arms: {', '.join(arms)})")
+        print(f"committed {git(repo, 'rev-parse', '--short', 'HEAD').strip()}")
     return [repo / folder for folder in folders]
 
 
@@ -156,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         land(args.files_at, args.repo.resolve(), commit=not args.no_commit)
-    except (LandingError, tarfile.TarError) as error:
+    except (LandingError, BranchPointError, tarfile.TarError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 1
     return 0

@@ -192,14 +192,13 @@ def handover(*, run_dir: str | Path, out_dir: str | Path, gpu_minutes: float | N
     device = device or config.get("device") or "cpu"
     evaluation = None
     if evaluate:
-        from newton_skate.checkpoints.files import stored_overrides
-        from newton_skate.overrides import sim_overrides
+        from newton_skate.eval.evaluation import trained_sim_options
         from newton_skate.relay.evaluation import handover_evaluation
 
         # under the simulator the chunk trained in (its --set sim. overrides), like the env it trained in
         evaluation = handover_evaluation(gait, checkpoint, device=device, trials=trials, time_scale=time_scale,
                                          wheel_model=contract["wheel_model"],
-                                         sim_options=sim_overrides(stored_overrides(checkpoint)))
+                                         sim_options=trained_sim_options(Path(checkpoint)))
 
     engine = evaluation["engine"] if evaluation is not None else None
     if engine is None or engine.runner is None:  # no evaluation: a one-world env only to load the policy

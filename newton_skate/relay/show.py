@@ -52,6 +52,13 @@ def format_json(summary: dict) -> str:
     return json.dumps(summary, indent=2)
 
 
+def row_commands(row: dict) -> tuple[str, list[str]]:
+    """A progress.csv row's hand-over headline (``completion`` for Pump, ``survival`` for Push) and its commands as
+    written in the column names ("0.10", ...), in column order."""
+    first = "completion" if any(k.startswith("eval_completion_") for k in row) else "survival"
+    return first, [k.removeprefix(f"eval_{first}_") for k in row if k.startswith(f"eval_{first}_")]
+
+
 def format_table(path: Path, summary: dict) -> str:
     """A few lines about the state, then one row per hand-over."""
     state, relay, rows = summary["state"], summary["state"]["relay"], summary["progress"]
@@ -66,8 +73,7 @@ def format_table(path: Path, summary: dict) -> str:
     ]
     if not rows:
         return "\n".join([*lines, "  no progress.csv rows"])
-    first = "completion" if any(k.startswith("eval_completion_") for k in rows[0]) else "survival"
-    commands = [k.removeprefix(f"eval_{first}_") for k in rows[0] if k.startswith(f"eval_{first}_")]
+    first, commands = row_commands(rows[0])
     at = "/".join(commands)  # the commanded forward speeds [m/s]
     header = ["#", "date (UTC)", "iteration", "env steps", "GPU min", "episode s", f"e_v m/s ({at})",
               f"{first} ({at})"]
