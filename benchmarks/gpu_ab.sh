@@ -95,7 +95,8 @@ run_arm() {
   elif [ "$branch" = 2 ]; then  # a fresh arm starts a new relay in an empty folder
     rm -rf "$relay_dir"; mkdir -p "$relay_dir"; handover=(--handover "$relay_dir" --handover-trials "$trials")
   fi
-  timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --gait "$gait" --num-envs "$arm_envs" --seed "$seed" \
+  # --verbose: train.py's quiet output sets Warp's log level above INFO, which drops the module lines kept below
+  timeout $(( ${minutes%.*} * 60 + 300 )) python3 train.py --verbose --gait "$gait" --num-envs "$arm_envs" --seed "$seed" \
     --max-iterations 1000000 --max-minutes "$minutes" --save-interval "$save_interval" --run-name "$name" \
     --log-root /tmp/ab_runs --overwrite "${resume[@]}" "${handover[@]}" "${flags[@]}" "${sets[@]}" > "/tmp/ab_$name.log" 2>&1
   local rc=$?

@@ -54,7 +54,10 @@ def test_each_arm_keeps_warps_module_lines_so_a_window_reads_what_the_cache_save
     log = ("Module newton._src.geometry.bvh b8a138d load on device 'cuda:0' took 1.03 ms  (cached)\n"
            + "iteration line\n" * 100
            + "Module newton_skate.kernels.resets a5ae7a8 load on device 'cuda:0' took 2201.50 ms  (compiled)\n")
-    run_ab(tmp_path, "plain:pump", log=log)
+    (call,) = run_ab(tmp_path, "plain:pump", log=log)
+    # train.py prints Warp's module lines only with --verbose (its quiet output raises Warp's log level): the
+    # 2026-12-25 window's module_loads.log files were empty without it
+    assert "--verbose" in call
     kept = (tmp_path / "results" / "plain" / "module_loads.log").read_text().splitlines()
     assert [line.split()[1] for line in kept] == ["newton._src.geometry.bvh", "newton_skate.kernels.resets"]
     assert "bvh" not in (tmp_path / "results" / "plain" / "train_tail.log").read_text()  # the tail misses the head
