@@ -7,8 +7,9 @@ Reads ``<dir>/<arm>/iterations.jsonl`` (+ ``arm.txt``: the spec) and writes ``<d
 table and ``<dir>/ab_handover.csv``: the last hand-over's speed, e_v and completion or survival per command, and
 whether the speed rises with the command (the paper's Push claim). Per arm: iterations, env steps, the settled
 window (iterations 15-24, past the episode-length fill) and the last 10 iterations of episode length, move-phase
-forward speed, speed ratio and tracking, forward distance per episode, value loss, KL and the style reward: a
-standing robot lives long but reads ~0 in the motion columns, so episode length is never read alone.
+forward speed, speed ratio and tracking, the slope of speed on command and the speed ratio at the evaluations'
+commands (at most 0.5 m/s; ``kernels/motion_log.py``), forward distance per episode, value loss, KL and the style
+reward: a standing robot lives long but reads ~0 in the motion columns, so episode length is never read alone.
 """
 
 from __future__ import annotations
@@ -56,8 +57,8 @@ def summary_rows(arms: dict[str, dict]) -> list[dict]:
 
 def markdown(rows: list[dict]) -> str:
     keys = ("episode_length_s", "move_forward_speed", "move_speed_ratio", "rest_start_move_speed_ratio",
-            "move_tracking", "episode_forward_distance", "rest_start_episode_forward_distance", "value_loss", "kl_last",
-            "style_reward_per_step")
+            "move_tracking", "move_speed_command_slope", "low_command_speed_ratio", "episode_forward_distance",
+            "rest_start_episode_forward_distance", "value_loss", "kl_last", "style_reward_per_step")
     head = "| arm | gait | it | " + " | ".join(f"{k} (15-24 → last 10)" for k in keys) + " |"
     lines = [head, "|" + "---|" * (3 + len(keys))]
     for row in rows:

@@ -55,6 +55,8 @@ COLUMNS = {
     "rest_start_move_speed_ratio": lambda it: it.get("episode", {}).get("Motion/rest_start_move_speed_ratio"),
     "rest_start_episode_forward_distance":
         lambda it: it.get("episode", {}).get("Motion/rest_start_episode_forward_distance"),
+    "move_speed_command_slope": lambda it: it.get("episode", {}).get("Motion/move_speed_command_slope"),
+    "low_command_speed_ratio": lambda it: it.get("episode", {}).get("Motion/low_command_speed_ratio"),
 }
 """CSV column → how to read it from one ``iterations.jsonl`` line."""
 
@@ -63,7 +65,8 @@ FROZEN_ARGS = ("--set", "ppo.learning_rate=0", "--set", "ppo.schedule=fixed")
 """train.py arguments of the frozen control: Adam steps of size 0, no adaptive schedule to raise them."""
 SIGNALS = ("episode_length_s", "move_forward_speed", "move_speed_ratio", "move_tracking", "episode_forward_distance",
            "rest_start_move_speed_ratio", "rest_start_episode_forward_distance",
-           "task_reward_per_step", "style_reward_per_step", "value_loss", "kl_last")
+           "move_speed_command_slope", "low_command_speed_ratio", "task_reward_per_step", "style_reward_per_step",
+           "value_loss", "kl_last")
 """Columns the summary averages over the settled and the last window."""
 
 

@@ -10,7 +10,13 @@ perfectly: episode length and reward cannot tell it from a skater. These entries
   [0, 1]);
 - ``Motion/move_fraction``: the share of worlds in the move phase;
 - ``Motion/episode_forward_distance``: mean over the worlds that end this step of the distance [m] travelled
-  forward in their episode (the integral of the heading-frame forward speed: rocking in place sums to ~0).
+  forward in their episode (the integral of the heading-frame forward speed: rocking in place sums to ~0);
+- ``Motion/move_speed_command_slope``: the least-squares slope of forward speed on command v_x over the move-phase
+  worlds (1: the speed follows the command; a policy that skates one speed whatever the command: ~0). Push trains
+  on commands in [0, 2] m/s and is judged at 0.1-0.5, where the paper's claim is that its speed rises with the
+  command: the mean speed ratio cannot tell a command-blind skater from one that follows;
+- ``Motion/low_command_forward_speed`` and ``Motion/low_command_speed_ratio``: the mean forward speed and the
+  speed ratio of the move-phase worlds commanded at most ``low_command_max`` (the evaluations' 0.5 m/s).
 
 A step without a world in the move phase (or without an ending episode) keeps the previous value, as
 ``kernels/episode.py`` does for its episode means.
@@ -33,10 +39,20 @@ MOTION_LOG_KEYS = (
     "Motion/rest_start_move_forward_speed",
     "Motion/rest_start_move_speed_ratio",
     "Motion/rest_start_episode_forward_distance",
+    "Motion/move_speed_command_slope",
+    "Motion/low_command_forward_speed",
+    "Motion/low_command_speed_ratio",
 )
-SCRATCH_SIZE = 13
+SCRATCH_SIZE = 18
 """speed sum, command sum, phi sum, move count, distance sum of ending worlds, ending count, world count; then for
-the rest starts: speed sum, command sum, move count, distance sum of ending worlds, ending count, world count."""
+the rest starts: speed sum, command sum, move count, distance sum of ending worlds, ending count, world count; then
+the move phase's sums of command squared and of command times speed; then the low commands' speed sum, command sum
+and count."""
+LOW_COMMAND_MAX = 0.5
+"""[m/s] The highest command of both gaits' evaluations (the paper's Pump sweep and Push response end at 0.5)."""
+MIN_COMMAND_VARIANCE = 1e-4
+"""[(m/s)^2] Below this spread of the move-phase commands (one command for all, as in an evaluation) the slope is
+undefined and keeps its previous value."""
 START_PENDING, START_AT_REST, START_MOVING = 0, 1, 2
 """Per-world start class: set on an episode's first step from its reset state's forward speed."""
 
@@ -53,6 +69,7 @@ def accumulate_motion_log_kernel(
     track_term: int,
     track_weight_dt: float,
     move_threshold: float,
+    low_command_max: float,
     dt: float,
     # in/out
     distance: wp.array[float],
@@ -77,6 +94,12 @@ def accumulate_motion_log_kernel(
         wp.atomic_add(scratch, 1, commanded)
         wp.atomic_add(scratch, 2, terms[world, track_term] / track_weight_dt)
         wp.atomic_add(scratch, 3, 1.0)
+        wp.atomic_add(scratch, 13, commanded * commanded)
+        wp.atomic_add(scratch, 14, commanded * forward)
+        if commanded <= low_command_max:
+            wp.atomic_add(scratch, 15, forward)
+            wp.atomic_add(scratch, 16, commanded)
+            wp.atomic_add(scratch, 17, 1.0)
         if at_rest:
             wp.atomic_add(scratch, 7, forward)
             wp.atomic_add(scratch, 8, commanded)
@@ -105,6 +128,11 @@ def finish_motion_log_kernel(
         log_values[offset + 1] = scratch[1] / moving
         log_values[offset + 2] = scratch[0] / wp.max(scratch[1], 1e-6)
         log_values[offset + 3] = scratch[2] / moving
+        mean_command = scratch[1] / moving
+        command_variance = scratch[13] / moving - mean_command * mean_command
+        if command_variance > MIN_COMMAND_VARIANCE:
+            covariance = scratch[14] / moving - mean_command * (scratch[0] / moving)
+            log_values[offset + 10] = covariance / command_variance
     log_values[offset + 4] = moving / wp.max(scratch[6], 1.0)
     if scratch[5] > 0.0:
         log_values[offset + 5] = scratch[4] / scratch[5]
@@ -114,6 +142,9 @@ def finish_motion_log_kernel(
         log_values[offset + 8] = scratch[7] / wp.max(scratch[8], 1e-6)
     if scratch[11] > 0.0:
         log_values[offset + 9] = scratch[10] / scratch[11]
+    if scratch[17] > 0.0:
+        log_values[offset + 11] = scratch[15] / scratch[17]
+        log_values[offset + 12] = scratch[15] / wp.max(scratch[16], 1e-6)
 
 
 def launch_motion_log(
@@ -129,6 +160,7 @@ def launch_motion_log(
     track_weight: float,
     move_threshold: float,
     dt: float,
+    low_command_max: float = LOW_COMMAND_MAX,
     distance: wp.array,
     start_class: wp.array,
     scratch: wp.array,
@@ -146,7 +178,7 @@ def launch_motion_log(
         accumulate_motion_log_kernel,
         dim=done.shape[0],
         inputs=[done, root_quat, root_lin_vel, command, terms, start_root_quat, start_root_lin_vel, int(track_term),
-                float(track_weight * dt), float(move_threshold), float(dt)],
+                float(track_weight * dt), float(move_threshold), float(low_command_max), float(dt)],
         outputs=[distance, start_class, scratch],
         device=device,
     )

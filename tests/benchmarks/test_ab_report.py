@@ -17,7 +17,8 @@ def _arm(folder, name, spec, lengths, speed):
         for it, steps in enumerate(lengths):
             line = {"iteration": it, "env_steps": 1000, "mean_episode_length_steps": steps,
                     "losses": {"value": 10.0 - it * 0.1},
-                    "episode": {"Motion/move_forward_speed": speed, "Motion/move_tracking": 0.5}}
+                    "episode": {"Motion/move_forward_speed": speed, "Motion/move_tracking": 0.5,
+                                "Motion/move_speed_command_slope": 2 * speed}}
             file.write(json.dumps(line) + "\n")
         file.write('{"iteration": 99, "env_ste')  # a line torn by a killed process is skipped
 
@@ -34,6 +35,8 @@ def test_rows_per_arm_read_the_settled_and_the_last_window(tmp_path):
     assert new["last_episode_length_s"] == pytest.approx(5.45)
     assert old["settled_episode_length_s"] == pytest.approx(2.0) == old["last_episode_length_s"]
     assert new["last_move_forward_speed"] == pytest.approx(0.3) and old["last_move_forward_speed"] == 0.0
+    # whether the speed follows the command (a command-blind skater reads ~0 here whatever its speed ratio)
+    assert new["last_move_speed_command_slope"] == pytest.approx(0.6) and old["last_move_speed_command_slope"] == 0.0
     assert new["env_steps"] == 40_000
 
 

@@ -99,3 +99,36 @@ def test_a_zero_command_is_not_the_move_phase():
     _, _, _, extras = env.step(torch.zeros(2, env.num_actions))
     assert _log(extras)["Motion/move_fraction"] == 0.0
     env.close()
+
+
+def _command_response(commands: np.ndarray, speeds: np.ndarray) -> dict[str, float]:
+    """The motion log one step after worlds commanded ``commands`` are kicked to ``speeds`` (heading frame)."""
+    # Pump's evaluation stance holds a kick from the first step (Push's lags it by a few)
+    env = SkateEnv(GAITS["pump"](evaluation=True), num_envs=len(commands), device="cpu", seed=1)
+    zeros = torch.zeros(len(commands), env.num_actions)
+    env.set_command(np.stack([commands, np.zeros_like(commands), np.zeros_like(commands)], axis=1))
+    env.step(zeros)
+    env.kick_base(np.stack([speeds, np.zeros_like(speeds), np.zeros_like(speeds)], axis=1))
+    _, _, _, extras = env.step(zeros)
+    log = _log(extras)
+    env.close()
+    return log
+
+
+def test_the_speed_command_slope_tells_a_command_follower_from_a_command_blind_skater():
+    commands = np.array([0.2, 0.4, 0.8, 1.2, 1.6, 2.0])
+    follower = _command_response(commands, commands)
+    blind = _command_response(commands, np.full(6, commands.mean()))
+    # both skate at about the mean command: the mean speed ratio reads them alike
+    assert follower["Motion/move_speed_ratio"] == pytest.approx(blind["Motion/move_speed_ratio"], abs=0.12)
+    assert 0.85 < follower["Motion/move_speed_command_slope"] < 1.1
+    assert abs(blind["Motion/move_speed_command_slope"]) < 0.1
+    # the evaluations' commands (at most 0.5 m/s): the follower meets them, the blind skater overshoots 2-5x
+    assert 0.85 < follower["Motion/low_command_speed_ratio"] < 1.15
+    assert follower["Motion/low_command_forward_speed"] == pytest.approx(0.3, abs=0.05)
+    assert blind["Motion/low_command_speed_ratio"] > 2.0
+
+
+def test_one_command_for_every_world_leaves_the_slope_unset():
+    log = _command_response(np.full(3, 0.4), np.array([0.2, 0.4, 0.6]))
+    assert log["Motion/move_speed_command_slope"] == 0.0  # undefined: no spread of commands; the log's zero start
