@@ -51,7 +51,8 @@ PROGRESS_COLUMNS = (
     "action_std", "learning_rate", "kl_first", "kl_last", "lr_min", "lr_max",
     "move_forward_speed", "move_speed_ratio", "move_tracking", "episode_forward_distance",
     "rest_start_fraction", "rest_start_move_forward_speed", "rest_start_move_speed_ratio",
-    "rest_start_episode_forward_distance", "value_loss", "overrides",
+    "rest_start_episode_forward_distance", "move_speed_command_slope", "low_command_speed_ratio", "value_loss",
+    "overrides",
 )
 """Fixed leading columns; ``term_<reason>`` (termination shares) and ``eval_*`` columns follow."""
 
@@ -116,6 +117,9 @@ def training_columns(iterations: list[dict], control_dt: float, last: int = STAT
         **{key: mean(lambda it, key=key: first(it, ("episode", f"Motion/{key}")))
            for key in ("rest_start_fraction", "rest_start_move_forward_speed", "rest_start_move_speed_ratio",
                        "rest_start_episode_forward_distance")},
+        # does the speed follow the command, and at the evaluations' commands (at most 0.5 m/s)?
+        **{key: mean(lambda it, key=key: first(it, ("episode", f"Motion/{key}")))
+           for key in ("move_speed_command_slope", "low_command_speed_ratio")},
         "value_loss": mean(lambda it: first(it, ("losses", "value"), ("losses", "value_function"))),
     }
     names = dict.fromkeys(k for it in tail for k in it.get("episode", {}) if k.startswith("Episode_Termination/"))

@@ -24,7 +24,7 @@ def _iteration(i: int, *, d_ref: float, d_pi: float, length: float, tilt: float)
             "action_std": 1.0, "mean_episode_length_steps": length, "losses": {},
             "episode": {"AMP/D_ref": d_ref, "AMP/D_policy": d_pi, "AMP/style_reward_per_step": 0.5,
                         "Reward/task_per_step": 0.1, "Episode_Termination/tilt": tilt,
-                        "Episode_Termination/base_too_low": 1.0 - tilt}}
+                        "Episode_Termination/base_too_low": 1.0 - tilt, "Motion/move_speed_command_slope": 0.1 * i}}
 
 
 def test_training_columns_average_the_last_iterations():
@@ -37,6 +37,8 @@ def test_training_columns_average_the_last_iterations():
     assert row["learning_rate"] == pytest.approx(1e-3 / 20)
     assert row["env_steps_per_s"] == pytest.approx(50.0)
     assert row["mean_task_reward"] == pytest.approx(0.1) and row["mean_style_reward"] == pytest.approx(0.5)
+    assert row["move_speed_command_slope"] == pytest.approx(1.45)  # does the speed follow the command?
+    assert math.isnan(row["low_command_speed_ratio"])  # not logged
     # older runs logged the AMP numbers in PPO's loss dict
     old = [{**its[0], "episode": {}, "losses": {"amp_d_ref": 2.0, "amp_d_pi": -3.0, "amp_reward": 0.7,
                                                  "task_reward": 0.2}}]
