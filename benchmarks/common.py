@@ -79,6 +79,10 @@ class BenchmarkSettings:
     """MuJoCo ``solimp`` dmin of every shape (default 0.9; ``SimConfig.contact_solimp_dmin``)."""
     contact_solimp_dmax: float | None = None
     """MuJoCo ``solimp`` dmax of every shape (default 0.95)."""
+    physics_dt: float | None = None
+    """Physics step [s] (default 1/200); with ``decimation``, whose product must stay the 0.02 s control period."""
+    decimation: int | None = None
+    """Physics steps per control step (default 4; 3 with ``physics_dt`` 1/150)."""
     # --- learner options (None: the gait's runner config)
     num_learning_epochs: int | None = None
     """PPO epochs per iteration (runner config 5)."""
@@ -99,7 +103,8 @@ class BenchmarkSettings:
     def sim_overrides(self) -> dict:
         """SimConfig fields set by this run's flags."""
         names = ("solver_iterations", "ls_iterations", "cone", "solver", "tolerance", "ls_tolerance", "warm_start",
-                 "jacobian", "ground_contacts", "nconmax", "njmax", "contact_solimp_dmin", "contact_solimp_dmax")
+                 "jacobian", "ground_contacts", "nconmax", "njmax", "contact_solimp_dmin", "contact_solimp_dmax",
+                 "physics_dt", "decimation")
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
     def options_label(self) -> str:

@@ -8,6 +8,7 @@
 #   bash benchmarks/gpu_suite.sh skaters                 # the soak at 16384 worlds under each shipped policy, ~4 min
 #   bash benchmarks/gpu_suite.sh skaters skaters_solimp  # and again with stiffer contacts (fewer rows), ~8 min
 #   bash benchmarks/gpu_suite.sh skaters skaters_dt150   # and with 3 physics steps of 1/150 s per control step, ~8 min
+#   bash benchmarks/gpu_suite.sh train150                # training env-steps/s at 16384 worlds, 200 vs 150 Hz physics, ~4 min
 #   bash benchmarks/gpu_suite.sh train MINUTES           # both gaits side by side, MINUTES each
 #   bash benchmarks/gpu_suite.sh --tiny issue15          # the same parts at tiny sizes on the CPU (a typo check)
 #   bash benchmarks/gpu_suite.sh --pack-cache issue15    # also pack the Warp kernel cache into $OUT (free file slots)
@@ -156,6 +157,19 @@ while [ $i -lt ${#parts[@]} ]; do
       rc=$?
       run 20 python3 -m benchmarks.throughput --from-csv "$out/${tag}_issue28b_throughput.csv" --figure-worlds \
         "$([ "$tiny" = 1 ] && echo 4 || echo 16384)" ;;
+    train150)
+      # issue 28's training target at 150 Hz physics: slices:9 at 16384 worlds, today's env + training row, then the
+      # same with 3 physics steps of 1/150 s per control step (1.23x env-side under the shipped policies, H100
+      # 2026-12-25); ~65 s of build and ~1 min of timing each, ~4 min in all
+      if [ "$tiny" = 1 ]; then
+        sizes=(--worlds 4 --figure-worlds 4 --wheel-models slices:9 --env-steps 2 --warmup 1 --stats-steps 1
+               --train-iterations 1 --train-warmup 0 --num-steps-per-env 2)
+      else
+        sizes=(--worlds 16384 --figure-worlds 16384 --wheel-models slices:9 --env-steps 100 --warmup 10
+               --stats-steps 5 --train-iterations 3 --train-warmup 1 --variants-max-minutes 3.0)
+      fi
+      run 330 python3 -m benchmarks.throughput ${dev[@]+"${dev[@]}"} "${sizes[@]}" \
+        --variants "physics_dt=0.006666666666666667 decimation=3" --tag "${tag}_train150" --out-dir "$out"; rc=$? ;;
     stages)
       # MuJoCo Warp's per-stage times on the GPU (CUDA events in a captured control step) with contacts / rows per
       # world, rolling and under random targets, defaults and the elliptic cone (fewer rows): where the solve goes

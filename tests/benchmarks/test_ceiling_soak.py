@@ -53,6 +53,26 @@ def test_variant_flags_parse_and_bad_ones_name_the_problem():
             parse_variant(text, base)
 
 
+def test_a_variant_can_run_the_physics_at_150_hz_with_training():
+    base = ThroughputArgs(device="cpu")  # training stays on (the base's train_iterations): issue 28's training rate
+    variant = parse_variant("physics_dt=0.006666666666666667 decimation=3", base)
+    assert variant.sim_overrides() == {"physics_dt": 0.006666666666666667, "decimation": 3}
+    assert variant.train_iterations == base.train_iterations > 0
+
+
+@pytest.mark.slow
+def test_a_150_hz_variant_times_the_same_control_step_with_fewer_physics_steps(tmp_path):
+    args = ThroughputArgs(device="cpu", wheel_models=("slices:1",), worlds=(2,), env_steps=2, warmup=1,
+                          stats_steps=1, train_iterations=1, train_warmup=0, num_steps_per_env=2, out_dir=tmp_path,
+                          tag="dt150", figure_worlds=2, variants=("physics_dt=0.006666666666666667 decimation=3",),
+                          variant_wheel_model="slices:1")
+    rows, _, _ = run_throughput(args)
+    assert [(r.kind, r.options) for r in rows] == [("env", ""),
+                                                   ("env", "physics_dt=0.006666666666666667 decimation=3")]
+    assert all(r.status == "ok" for r in rows), [r.status for r in rows]
+    assert all(r.train_env_steps_per_s > 0 for r in rows)
+
+
 @pytest.mark.slow
 def test_sweep_with_ceiling_and_variant(tmp_path):
     args = ThroughputArgs(device="cpu", wheel_models=("sphere",), worlds=(2,), env_steps=2, warmup=1, stats_steps=1,

@@ -102,3 +102,14 @@ def test_skaters_soaks_leave_a_minute_past_their_budget_for_the_build(tmp_path):
     assert len(calls) == 4
     for call, cap in zip(calls, soak_caps, strict=True):
         assert cap >= 60.0 * float(values(call, "--max-minutes")[0]) + 60
+
+
+def test_train150_times_training_at_16384_worlds_with_and_without_150_hz_physics(tmp_path):
+    (call,) = run_suite(tmp_path, "train150")
+    assert call[1] == "benchmarks.throughput"
+    assert values(call, "--worlds") == ["16384"] == values(call, "--figure-worlds")
+    assert values(call, "--wheel-models") == ["slices:9"]
+    # training stays on for the variant too (issue 28's target is the training rate)
+    assert int(values(call, "--train-iterations")[0]) > 0
+    assert values(call, "--variants") == ["physics_dt=0.006666666666666667 decimation=3"]
+    assert values(call, "--tag")[0].endswith("_train150")
