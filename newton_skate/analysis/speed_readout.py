@@ -39,9 +39,11 @@ class SpeedReadout:
 
 
 def glide_samples(gait: str, *, history_length: int, evaluation: bool, num_envs: int, seed: int,
-                  max_speed: float = 1.5, settle_steps: int = 80, steps: int = 140, sample_every: int = 5,
+                  observation_noise: bool | None = None, max_speed: float = 1.5, settle_steps: int = 80,
+                  steps: int = 140, sample_every: int = 5,
                   device: str = "cpu") -> tuple[np.ndarray, np.ndarray]:
-    """(features [N, 144], forward speed [N]) of gliding worlds kicked to speeds uniform in [0, ``max_speed``]."""
+    """(features [N, 144], forward speed [N]) of gliding worlds kicked to speeds uniform in [0, ``max_speed``];
+    ``observation_noise`` overrides the config's (None: keep it)."""
     import torch
 
     from newton_skate.env.skate_env import SkateEnv
@@ -53,6 +55,8 @@ def glide_samples(gait: str, *, history_length: int, evaluation: bool, num_envs:
         raise ValueError(f"settle_steps must be in [0, steps), got {settle_steps} of {steps}")
     cfg = GAITS[gait](evaluation=evaluation)
     cfg.observations.history_length = history_length
+    if observation_noise is not None:
+        cfg.observations.noise.enabled = observation_noise
     cfg.episode_length = 2.0 * steps * 0.02 + 10.0  # no time-out inside the probe
     env = SkateEnv(cfg, num_envs=num_envs, device=device, seed=seed)
     speeds = np.random.default_rng(seed).uniform(0.0, max_speed, num_envs)
@@ -91,14 +95,14 @@ def ridge_readout(train_x: np.ndarray, train_y: np.ndarray, test_x: np.ndarray, 
 
 
 def probe_speed_readout(gait: str, *, history_lengths: tuple[int, ...], evaluation: bool, num_envs: int,
-                        device: str = "cpu") -> list[SpeedReadout]:
+                        observation_noise: bool | None = None, device: str = "cpu") -> list[SpeedReadout]:
     """One readout per history length: fitted on seed 1's worlds, scored on seed 2's."""
     results = []
     for history in history_lengths:
-        train_x, train_y = glide_samples(gait, history_length=history, evaluation=evaluation, num_envs=num_envs,
-                                         seed=1, device=device)
-        test_x, test_y = glide_samples(gait, history_length=history, evaluation=evaluation, num_envs=num_envs,
-                                       seed=2, device=device)
+        options = dict(history_length=history, evaluation=evaluation, num_envs=num_envs,
+                       observation_noise=observation_noise, device=device)
+        train_x, train_y = glide_samples(gait, seed=1, **options)
+        test_x, test_y = glide_samples(gait, seed=2, **options)
         r2, error = ridge_readout(train_x, train_y, test_x, test_y)
         results.append(SpeedReadout(gait=gait, history_length=history, evaluation=evaluation, samples=len(train_y),
                                     speed_min=float(train_y.min()), speed_max=float(train_y.max()),
@@ -117,11 +121,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--history-lengths", type=int, nargs="+", default=[5, 50])
     parser.add_argument("--evaluation", action="store_true",
                         help="the evaluation config: no observation noise, no domain randomization")
+    parser.add_argument("--no-observation-noise", action="store_true",
+                        help="turn the observation noise off, keep the config's domain randomization")
     args = parser.parse_args(argv)
     if args.num_envs < 2 or min(args.history_lengths) < 1:
         parser.error("--num-envs must be >= 2 and every history length >= 1")
     for result in probe_speed_readout(args.gait, history_lengths=tuple(args.history_lengths),
-                                      evaluation=args.evaluation, num_envs=args.num_envs):
+                                      evaluation=args.evaluation, num_envs=args.num_envs,
+                                      observation_noise=False if args.no_observation_noise else None):
         print(f"{result.gait} history {result.history_length} ({'evaluation' if result.evaluation else 'training'}"
               f" config): {result.samples} samples, speed {result.speed_min:.2f}-{result.speed_max:.2f} m/s, "
               f"held-out R² {result.held_out_r2:.3f}, mean |error| {result.held_out_mean_abs_error:.3f} m/s",
