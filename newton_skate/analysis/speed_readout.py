@@ -46,8 +46,8 @@ def glide_samples(gait: str, *, history_length: int, evaluation: bool, num_envs:
     ``observation_noise`` overrides the config's (None: keep it)."""
     import torch
 
+    from newton_skate.analysis.propulsion import forward_speed_w
     from newton_skate.env.skate_env import SkateEnv
-    from newton_skate.eval.metrics import to_yaw_frame
     from newton_skate.kernels.observations import POLICY_FRAME_SIZE
     from newton_skate.tasks import GAITS
 
@@ -71,8 +71,7 @@ def glide_samples(gait: str, *, history_length: int, evaluation: bool, num_envs:
         if step >= settle_steps and (step - settle_steps) % sample_every == 0:
             living = ~done.bool().cpu().numpy()  # a world reset this step restarts at rest: not a glide sample
             frames = obs["policy"].cpu().numpy().reshape(num_envs, history_length, POLICY_FRAME_SIZE)
-            s = env.sim.buffers
-            forward = to_yaw_frame(s.root_lin_vel_w.numpy(), s.root_quat_w.numpy())[:, 0]
+            forward = forward_speed_w(env)
             features.append(np.hstack([frames[:, -1], frames.mean(axis=1)])[living])
             targets.append(forward[living])
     env.close()
