@@ -57,8 +57,7 @@ def glide_samples(gait: str, *, history_length: int, evaluation: bool, num_envs:
     cfg.observations.history_length = history_length
     if observation_noise is not None:
         cfg.observations.noise.enabled = observation_noise
-    cfg.episode_length = 2.0 * steps * 0.02 + 10.0  # no time-out inside the probe
-    env = SkateEnv(cfg, num_envs=num_envs, device=device, seed=seed)
+    env = SkateEnv(cfg, num_envs=num_envs, device=device, seed=seed)  # its 20 s episodes outlast the probe's steps
     speeds = np.random.default_rng(seed).uniform(0.0, max_speed, num_envs)
     zeros = torch.zeros(num_envs, env.num_actions, device=env.device)
     env.set_command((0.0, 0.0, 0.0))

@@ -113,13 +113,11 @@ def training_columns(iterations: list[dict], control_dt: float, last: int = STAT
         "move_speed_ratio": mean(lambda it: first(it, ("episode", "Motion/move_speed_ratio"))),
         "move_tracking": mean(lambda it: first(it, ("episode", "Motion/move_tracking"))),
         "episode_forward_distance": mean(lambda it: first(it, ("episode", "Motion/episode_forward_distance"))),
-        # the same from rest only: moving starts coast on passive wheels, so only these show speed being made
+        # the same from rest only (moving starts coast on passive wheels, so only these show speed being made);
+        # then whether the speed follows the command, and at the evaluations' commands (at most 0.5 m/s)
         **{key: mean(lambda it, key=key: first(it, ("episode", f"Motion/{key}")))
            for key in ("rest_start_fraction", "rest_start_move_forward_speed", "rest_start_move_speed_ratio",
-                       "rest_start_episode_forward_distance")},
-        # does the speed follow the command, and at the evaluations' commands (at most 0.5 m/s)?
-        **{key: mean(lambda it, key=key: first(it, ("episode", f"Motion/{key}")))
-           for key in ("move_speed_command_slope", "low_command_speed_ratio")},
+                       "rest_start_episode_forward_distance", "move_speed_command_slope", "low_command_speed_ratio")},
         "value_loss": mean(lambda it: first(it, ("losses", "value"), ("losses", "value_function"))),
     }
     names = dict.fromkeys(k for it in tail for k in it.get("episode", {}) if k.startswith("Episode_Termination/"))
